@@ -1,0 +1,12 @@
+add_library(segwave_engine
+  params.cpp
+  state.cpp
+  neighbor.cpp
+  simulation.cpp
+  scene.cpp
+  lammps_data.cpp
+  version.cpp
+)
+target_include_directories(segwave_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${SEGWAVE_GENERATED})
+target_link_libraries(segwave_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
+add_dependencies(segwave_engine segwave_version)

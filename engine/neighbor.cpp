@@ -1,0 +1,120 @@
+#include "neighbor.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace segwave {
+
+int CellGrid::cell_of(const Eigen::Vector3d& x) const {
+  int idx[3];
+  for (int a = 0; a < 3; ++a) {
+    int k = static_cast<int>(std::floor((x[a] - origin[a]) / cell));
+    idx[a] = std::clamp(k, 0, dims[a] - 1);
+  }
+  return (idx[2] * dims[1] + idx[1]) * dims[0] + idx[0];
+}
+
+CellGrid make_grid(double radius, double length, double min_cell) {
+  CellGrid g;
+  g.cell = min_cell;
+  const double extent[3] = {2.0 * radius, 2.0 * radius, length};
+  const double lower[3] = {-radius, -radius, -0.5 * length};
+  for (int a = 0; a < 3; ++a) {
+    g.dims[a] = std::max(1, static_cast<int>(std::ceil(extent[a] / min_cell)));
+    // Centre the grid on the drum so that both halves are treated alike.
+    g.origin[a] = lower[a] - 0.5 * (g.dims[a] * min_cell - extent[a]);
+  }
+  return g;
+}
+
+namespace {
+
+struct CellIndex {
+  std::vector<int32_t> start;    // per cell, into members
+  std::vector<int32_t> members;  // particle indices, ascending within a cell
+  std::vector<int32_t> cell;     // cell of each particle
+};
+
+CellIndex index_cells(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x) {
+  CellIndex ci;
+  const int n = static_cast<int>(x.size());
+  ci.cell.resize(n);
+  ci.start.assign(grid.count() + 1, 0);
+  for (int i = 0; i < n; ++i) {
+    ci.cell[i] = grid.cell_of(x[i]);
+    ++ci.start[ci.cell[i] + 1];
+  }
+  for (int c = 0; c < grid.count(); ++c) ci.start[c + 1] += ci.start[c];
+  ci.members.resize(n);
+  std::vector<int32_t> fill(ci.start.begin(), ci.start.end() - 1);
+  for (int i = 0; i < n; ++i) ci.members[fill[ci.cell[i]]++] = i;
+  return ci;
+}
+
+// Calls visit(j) for every j > i within cutoff of i, cells scanned in a fixed order.
+template <typename Visit>
+void for_each_candidate(const CellGrid& grid, const CellIndex& ci, const std::vector<Eigen::Vector3d>& x,
+                        const std::vector<double>& radius, double skin, int i, Visit&& visit) {
+  const int c = ci.cell[i];
+  const int cx = c % grid.dims[0];
+  const int cy = (c / grid.dims[0]) % grid.dims[1];
+  const int cz = c / (grid.dims[0] * grid.dims[1]);
+  const Eigen::Vector3d xi = x[i];
+  for (int dz = -1; dz <= 1; ++dz) {
+    const int z = cz + dz;
+    if (z < 0 || z >= grid.dims[2]) continue;
+    for (int dy = -1; dy <= 1; ++dy) {
+      const int y = cy + dy;
+      if (y < 0 || y >= grid.dims[1]) continue;
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int xx = cx + dx;
+        if (xx < 0 || xx >= grid.dims[0]) continue;
+        const int cell = (z * grid.dims[1] + y) * grid.dims[0] + xx;
+        for (int k = ci.start[cell]; k < ci.start[cell + 1]; ++k) {
+          const int j = ci.members[k];
+          if (j <= i) continue;
+          const double cut = radius[i] + radius[j] + skin;
+          if ((xi - x[j]).squaredNorm() < cut * cut) visit(j);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<int32_t> cell_order(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x) {
+  return index_cells(grid, x).members;
+}
+
+void build_neighbor_list(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x,
+                         const std::vector<double>& radius, double skin, NeighborList& out) {
+  const int n = static_cast<int>(x.size());
+  const CellIndex ci = index_cells(grid, x);
+
+  out.row_start.assign(n + 1, 0);
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) {
+    int count = 0;
+    for_each_candidate(grid, ci, x, radius, skin, i, [&](int) { ++count; });
+    out.row_start[i + 1] = count;
+  }
+  for (int i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
+
+  out.partner.resize(out.row_start[n]);
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) {
+    int slot = out.row_start[i];
+    for_each_candidate(grid, ci, x, radius, skin, i, [&](int j) { out.partner[slot++] = j; });
+  }
+
+  // Reverse index, slots ascending for each partner.
+  out.rev_start.assign(n + 1, 0);
+  for (int32_t j : out.partner) ++out.rev_start[j + 1];
+  for (int i = 0; i < n; ++i) out.rev_start[i + 1] += out.rev_start[i];
+  out.rev_slot.resize(out.partner.size());
+  std::vector<int32_t> fill(out.rev_start.begin(), out.rev_start.end() - 1);
+  for (int32_t s = 0; s < static_cast<int32_t>(out.partner.size()); ++s) out.rev_slot[fill[out.partner[s]]++] = s;
+}
+
+}  // namespace segwave

@@ -1,0 +1,43 @@
+// Neighbour search: a uniform cell grid over the drum plus a half Verlet list with skin.
+// Each pair (i, j) with i < j and |x_i - x_j| < r_i + r_j + skin at build time is stored
+// once, in row i. The reverse index lists, for each particle j, the slots where it is the
+// partner, in increasing slot order, so force sums have a fixed order. Memory O(N).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <vector>
+
+namespace segwave {
+
+struct CellGrid {
+  double origin[3] = {};   // lower corner [m]
+  double cell = 0;         // cell edge [m] >= the largest pair cutoff
+  int dims[3] = {};        // cells per axis
+  int cell_of(const Eigen::Vector3d& x) const;  // clamped to the grid
+  int count() const { return dims[0] * dims[1] * dims[2]; }
+};
+
+// Grid covering the cylinder of radius `radius`, length `length` (axis z, centred on 0).
+CellGrid make_grid(double radius, double length, double min_cell);
+
+struct NeighborList {
+  std::vector<int32_t> row_start;   // N + 1 offsets into `partner`
+  std::vector<int32_t> partner;     // j of each slot (j > row particle)
+  std::vector<int32_t> rev_start;   // N + 1 offsets into `rev_slot`
+  std::vector<int32_t> rev_slot;    // slots whose partner is this particle
+
+  std::size_t slots() const { return partner.size(); }
+};
+
+// Stable counting-sort permutation of the particles by cell: order[k] = old index of the
+// particle that goes to place k.
+std::vector<int32_t> cell_order(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x);
+
+// Builds the list from positions `x` (already in cell order for locality; correctness does
+// not depend on it). Deterministic for any thread count.
+void build_neighbor_list(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x,
+                         const std::vector<double>& radius, double skin, NeighborList& out);
+
+}  // namespace segwave

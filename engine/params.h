@@ -1,0 +1,89 @@
+// Plain parameter structs of one simulation. SI units throughout (m, kg, s, rad).
+// Defaults are the paper's scene (Dury & Ristow 1999) and the documented choices of
+// docs/physics.md. The engine never parses files: callers fill these structs.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace segwave {
+
+// Species index: 0 = small particles (z < 0 initially), 1 = large particles (z > 0).
+inline constexpr int kSmall = 0;
+inline constexpr int kLarge = 1;
+inline constexpr int kNumSpecies = 2;
+
+struct SpeciesParams {
+  double diameter;  // [m]
+  double density;   // [kg/m^3]
+};
+
+struct DrumParams {
+  double radius = 0.035;   // inner radius of the mantle [m]
+  double length = 0.070;   // distance between the two end caps [m]; caps at z = -length/2, +length/2
+  double omega = 1.5;      // rotation rate about +z [rad/s], switched on at t = 0
+  double gravity = 9.81;   // acceleration along -y [m/s^2]
+};
+
+struct ContactParams {
+  double k_n = 8000.0;            // normal stiffness before stiffness_scale [N/m]
+  double restitution_pp = 0.58;   // particle-particle coefficient of restitution
+  double restitution_pw = 0.76;   // particle-wall coefficient of restitution
+  double mu_pp = 0.5;             // Coulomb coefficient, particle-particle
+  double mu_pw = 0.5;             // Coulomb coefficient, particle-wall
+  double k_s_ratio = 2.0 / 7.0;   // wall tangential spring k_s = k_s_ratio * k_n (scaled)
+  double gamma_s_ratio = 1.0;     // particle-particle gamma_s = gamma_s_ratio * gamma_n(pair)
+  bool clip_attraction = false;   // false: seed formula, dashpot may pull at contact end
+};
+
+enum class Integrator : int {
+  velocity_verlet = 0,   // kick-drift-kick; forces use the half-step velocity
+  symplectic_euler = 1,  // v += dt a(x_n, v_n); x += dt v_{n+1}
+};
+
+struct NumericsParams {
+  double dt = 0.0;                  // time step [s]; 0 = t_c,min / steps_per_contact
+  double steps_per_contact = 20.0;  // used when dt == 0
+  double stiffness_scale = 1.0;     // multiplies k_n (and so k_s)
+  Integrator integrator = Integrator::velocity_verlet;
+  double skin = 0.0;                // Verlet skin [m]; 0 = 0.25 * smallest diameter
+  bool allow_unstable_dt = false;   // run even if dt exceeds a stability limit (warns)
+  double blowup_overlap_fraction = 0.25;  // overlap / smaller radius that stops a run
+  int threads = 0;                  // OpenMP threads; 0 = OpenMP default
+};
+
+struct SceneParams {
+  SpeciesParams species[kNumSpecies] = {{0.002, 1300.0}, {0.003, 1300.0}};
+  // Particle counts. If both n_small and n_large are > 0 they are used as given; else if
+  // n_total > 0 it is split at equal bed volumes of the two species; else counts follow
+  // from the drum volume, fill_fraction and solid_fraction.
+  int64_t n_small = 0;
+  int64_t n_large = 0;
+  int64_t n_total = 13300;
+  double fill_fraction = 0.5;     // fraction of the drum volume the settled bed occupies
+  double solid_fraction = 0.64;   // assumed solid fraction of the settled bed
+  uint64_t seed = 1;              // placement jitter
+  // Settling in the resting drum ends when the mean kinetic energy per particle falls
+  // below settle_ke_fraction * m_small * g * d_small (checked every 200 steps) ...
+  double settle_ke_fraction = 1e-4;
+  double settle_max_time = 3.0;   // ... or fails after this much simulated time [s]
+};
+
+struct SimulationParams {
+  DrumParams drum;
+  ContactParams contact;
+  NumericsParams numerics;
+  SceneParams scene;
+};
+
+// Canonical "key = value" text (sorted keys, 17 significant digits): identical for equal
+// parameters however they were written. `threads` is excluded: it never changes results.
+std::string canonical_text(const SimulationParams& p);
+// 64-bit FNV-1a of canonical_text, as 16 hex digits.
+std::string params_hash(const SimulationParams& p);
+
+const char* integrator_name(Integrator integrator);
+// Throws std::invalid_argument listing the allowed names.
+Integrator integrator_from_name(const std::string& name);
+
+}  // namespace segwave

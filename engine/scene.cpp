@@ -1,0 +1,129 @@
+#include "scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <vector>
+
+#include "rng.h"
+
+namespace segwave {
+
+namespace {
+double sphere_volume(double d) { return std::numbers::pi / 6.0 * d * d * d; }
+}  // namespace
+
+ParticleCounts particle_counts(const SimulationParams& p) {
+  const SceneParams& sc = p.scene;
+  const double v_small = sphere_volume(sc.species[kSmall].diameter);
+  const double v_large = sphere_volume(sc.species[kLarge].diameter);
+  ParticleCounts c;
+  if (sc.n_small > 0 && sc.n_large > 0) {
+    c = {sc.n_small, sc.n_large};
+  } else if (sc.n_total > 0) {
+    // Equal bed volumes: n_s v_s = n_l v_l, n_s + n_l = n_total.
+    c.large = std::llround(static_cast<double>(sc.n_total) / (1.0 + v_large / v_small));
+    c.small = sc.n_total - c.large;
+  } else {
+    // Each half of the drum holds a bed of fill_fraction of its volume at solid_fraction.
+    const double half_volume = std::numbers::pi * p.drum.radius * p.drum.radius * 0.5 * p.drum.length;
+    const double solid = sc.fill_fraction * half_volume * sc.solid_fraction;
+    c.small = std::llround(solid / v_small);
+    c.large = std::llround(solid / v_large);
+  }
+  if (c.small <= 0 || c.large <= 0)
+    throw std::invalid_argument("scene: particle counts small = " + std::to_string(c.small) + ", large = " +
+                                std::to_string(c.large) + ": both species need at least one particle");
+  return c;
+}
+
+SimulationState place_particles(const SimulationParams& p) {
+  validate(p);
+  const ParticleCounts counts = particle_counts(p);
+  const double R = p.drum.radius, half_length = 0.5 * p.drum.length;
+  Rng rng(p.scene.seed);
+  SimulationState s;
+  s.params = p;
+  const int64_t total = counts.small + counts.large;
+  s.id.reserve(total);
+
+  for (int sp = 0; sp < kNumSpecies; ++sp) {
+    const int64_t want = sp == kSmall ? counts.small : counts.large;
+    const double d = p.scene.species[sp].diameter, r = 0.5 * d;
+    const double spacing = 1.02 * d;       // lattice pitch
+    const double jitter = 0.009 * d;       // |jitter| < (spacing - d) / 2: never overlapping
+    const double margin = 0.005 * d;       // clearance from walls and the interface plane
+    // z range of this species' half: small in [-L/2, 0), large in (0, L/2].
+    const double z_lo = sp == kSmall ? -half_length + r + margin : r + margin;
+    const double z_hi = sp == kSmall ? -r - margin : half_length - r - margin;
+    const double reach = R - r - margin - jitter * std::sqrt(3.0);
+    std::vector<Vec3> sites;
+    const int nz = static_cast<int>(std::floor((z_hi - z_lo) / spacing)) + 1;
+    const int nxy = static_cast<int>(std::floor(2.0 * reach / spacing)) + 1;
+    const double xy0 = -0.5 * (nxy - 1) * spacing;
+    for (int iy = 0; iy < nxy; ++iy)
+      for (int iz = 0; iz < nz; ++iz)
+        for (int ix = 0; ix < nxy; ++ix) {
+          const double x = xy0 + ix * spacing, y = xy0 + iy * spacing;
+          const double z = sp == kSmall ? z_hi - iz * spacing : z_lo + iz * spacing;
+          if (z < z_lo - 1e-12 || z > z_hi + 1e-12) continue;
+          if (x * x + y * y > reach * reach) continue;
+          sites.emplace_back(x, y, z);
+        }
+    // Sites are generated bottom layer first (y ascending), so the first `want` fill from below.
+    if (static_cast<int64_t>(sites.size()) < want)
+      throw std::invalid_argument("scene: " + std::to_string(want) + std::string(sp == kSmall ? " small" : " large") +
+                                  " particles do not fit into their half of the drum (at most " +
+                                  std::to_string(sites.size()) + " on the placement lattice)");
+    for (int64_t k = 0; k < want; ++k) {
+      Vec3 x = sites[k];
+      for (int a = 0; a < 3; ++a) x[a] += jitter * (2.0 * rng.uniform() - 1.0);
+      s.id.push_back(static_cast<int32_t>(s.id.size()));
+      s.species.push_back(static_cast<uint8_t>(sp));
+      s.radius.push_back(r);
+      s.position.push_back(x);
+    }
+  }
+  const std::size_t n = s.id.size();
+  s.velocity.assign(n, Vec3::Zero());
+  s.omega.assign(n, Vec3::Zero());
+  for (auto& w : s.wall_spring) w.assign(n, Vec3::Zero());
+  s.rng_state = rng.state();
+  return s;
+}
+
+SettleReport settle(Simulation& sim, const std::function<void(const SettleReport&)>& progress) {
+  const SimulationParams& p = sim.state().params;
+  const DerivedConstants& c = sim.constants();
+  SettleReport rep;
+  rep.ke_threshold = p.scene.settle_ke_fraction * c.mass[kSmall] * p.drum.gravity * p.scene.species[kSmall].diameter;
+  constexpr int kCheckEvery = 200;
+  const int64_t max_steps = static_cast<int64_t>(std::ceil(p.scene.settle_max_time / c.dt));
+  while (true) {
+    sim.run(kCheckEvery, /*omega_on=*/false);
+    rep.steps += kCheckEvery;
+    rep.time = static_cast<double>(rep.steps) * c.dt;
+    rep.ke_per_particle = kinetic_energy(sim.state(), c);
+    if (progress) progress(rep);
+    // Require a minimum of 0.05 s so a bed placed at rest is not taken as settled before it falls.
+    if (rep.ke_per_particle < rep.ke_threshold && rep.time >= 0.05) break;
+    if (rep.steps >= max_steps)
+      throw std::runtime_error("scene: the bed did not settle within scene.settle_max_time = " +
+                               std::to_string(p.scene.settle_max_time) + " s (kinetic energy per particle " +
+                               std::to_string(rep.ke_per_particle) + " J, threshold " +
+                               std::to_string(rep.ke_threshold) + " J)");
+  }
+  sim.reset_clock();
+  return rep;
+}
+
+Simulation build_scene(const SimulationParams& p, SettleReport* report,
+                       const std::function<void(const SettleReport&)>& progress) {
+  Simulation sim(place_particles(p));
+  SettleReport rep = settle(sim, progress);
+  if (report) *report = rep;
+  return sim;
+}
+
+}  // namespace segwave

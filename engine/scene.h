@@ -1,0 +1,43 @@
+// Scene builder: the paper's two-band initial condition, deterministic from a seed.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "simulation.h"
+
+namespace segwave {
+
+struct ParticleCounts {
+  int64_t small = 0;
+  int64_t large = 0;
+};
+
+// Counts from SceneParams (see the comment there); throws std::invalid_argument if a
+// species count is zero or the drum cannot hold them.
+ParticleCounts particle_counts(const SimulationParams& p);
+
+// Places the particles without overlap on a jittered cubic lattice, filled from the bottom:
+// small particles in z < 0, large in z > 0, at rest. Forces are not computed yet.
+SimulationState place_particles(const SimulationParams& p);
+
+struct SettleReport {
+  int64_t steps = 0;
+  double time = 0;            // simulated settling time [s]
+  double ke_per_particle = 0; // at the end [J]
+  double ke_threshold = 0;    // [J]
+};
+
+// Lets the placed bed settle under gravity in the resting drum until the mean kinetic energy
+// per particle falls below settle_ke_fraction * m_small g d_small (checked every 200 steps);
+// then restarts the clock: t = 0 is when rotation starts. Throws std::runtime_error if it
+// does not settle within settle_max_time. `progress` (optional) is called at each check.
+SettleReport settle(Simulation& sim,
+                    const std::function<void(const SettleReport&)>& progress = nullptr);
+
+// place_particles + Simulation + settle.
+Simulation build_scene(const SimulationParams& p, SettleReport* report = nullptr,
+                       const std::function<void(const SettleReport&)>& progress = nullptr);
+
+}  // namespace segwave

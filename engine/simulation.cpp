@@ -1,0 +1,540 @@
+#include "simulation.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numbers>
+#include <sstream>
+
+#include "contact_law.h"
+
+namespace segwave {
+
+namespace {
+
+const char* kSpeciesName[kNumSpecies] = {"small", "large"};
+const char* kPairName[3] = {"small-small", "small-large", "large-large"};
+
+std::string fmt(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+void require(bool ok, const std::string& key, double value, const std::string& allowed) {
+  if (!ok) throw std::invalid_argument(key + " = " + fmt(value) + ": " + allowed);
+}
+
+double sphere_volume(double d) { return std::numbers::pi / 6.0 * d * d * d; }
+
+}  // namespace
+
+void validate(const SimulationParams& p) {
+  const auto finite_pos = [](double v) { return std::isfinite(v) && v > 0.0; };
+  require(finite_pos(p.drum.radius), "drum.radius", p.drum.radius, "must be > 0 [m]");
+  require(finite_pos(p.drum.length), "drum.length", p.drum.length, "must be > 0 [m]");
+  require(std::isfinite(p.drum.omega) && std::abs(p.drum.omega) <= 1e3, "drum.omega", p.drum.omega,
+          "must be finite, |omega| <= 1000 [rad/s]");
+  require(std::isfinite(p.drum.gravity) && p.drum.gravity >= 0.0, "drum.gravity", p.drum.gravity,
+          "must be >= 0 [m/s^2]");
+  require(finite_pos(p.contact.k_n), "contact.k_n", p.contact.k_n, "must be > 0 [N/m]");
+  require(p.contact.restitution_pp > 0.0 && p.contact.restitution_pp <= 1.0, "contact.restitution_pp",
+          p.contact.restitution_pp, "must be in (0, 1]");
+  require(p.contact.restitution_pw > 0.0 && p.contact.restitution_pw <= 1.0, "contact.restitution_pw",
+          p.contact.restitution_pw, "must be in (0, 1]");
+  require(std::isfinite(p.contact.mu_pp) && p.contact.mu_pp >= 0.0, "contact.mu_pp", p.contact.mu_pp,
+          "must be >= 0");
+  require(std::isfinite(p.contact.mu_pw) && p.contact.mu_pw >= 0.0, "contact.mu_pw", p.contact.mu_pw,
+          "must be >= 0");
+  require(finite_pos(p.contact.k_s_ratio), "contact.k_s_ratio", p.contact.k_s_ratio, "must be > 0");
+  require(std::isfinite(p.contact.gamma_s_ratio) && p.contact.gamma_s_ratio >= 0.0, "contact.gamma_s_ratio",
+          p.contact.gamma_s_ratio, "must be >= 0");
+  require(std::isfinite(p.numerics.dt) && p.numerics.dt >= 0.0, "numerics.dt", p.numerics.dt,
+          "must be >= 0 [s] (0 = from steps_per_contact)");
+  require(p.numerics.dt > 0.0 || (std::isfinite(p.numerics.steps_per_contact) && p.numerics.steps_per_contact >= 1.0),
+          "numerics.steps_per_contact", p.numerics.steps_per_contact, "must be >= 1");
+  require(finite_pos(p.numerics.stiffness_scale), "numerics.stiffness_scale", p.numerics.stiffness_scale,
+          "must be > 0");
+  require(std::isfinite(p.numerics.skin) && p.numerics.skin >= 0.0, "numerics.skin", p.numerics.skin,
+          "must be >= 0 [m] (0 = 0.25 * smallest diameter)");
+  require(p.numerics.blowup_overlap_fraction > 0.0 && p.numerics.blowup_overlap_fraction <= 1.0,
+          "numerics.blowup_overlap_fraction", p.numerics.blowup_overlap_fraction, "must be in (0, 1]");
+  require(p.numerics.threads >= 0 && p.numerics.threads <= 1024, "numerics.threads", p.numerics.threads,
+          "must be in [0, 1024] (0 = OpenMP default)");
+  for (int s = 0; s < kNumSpecies; ++s) {
+    const std::string base = std::string("scene.") + kSpeciesName[s] + ".";
+    const SpeciesParams& sp = p.scene.species[s];
+    require(finite_pos(sp.diameter), base + "diameter", sp.diameter, "must be > 0 [m]");
+    require(sp.diameter < p.drum.radius && sp.diameter < 0.5 * p.drum.length, base + "diameter", sp.diameter,
+            "must be smaller than drum.radius and drum.length / 2");
+    require(finite_pos(sp.density), base + "density", sp.density, "must be > 0 [kg/m^3]");
+  }
+  require(p.scene.n_small >= 0, "scene.n_small", static_cast<double>(p.scene.n_small), "must be >= 0");
+  require(p.scene.n_large >= 0, "scene.n_large", static_cast<double>(p.scene.n_large), "must be >= 0");
+  require(p.scene.n_total >= 0, "scene.n_total", static_cast<double>(p.scene.n_total), "must be >= 0");
+  require(p.scene.fill_fraction > 0.0 && p.scene.fill_fraction < 1.0, "scene.fill_fraction",
+          p.scene.fill_fraction, "must be in (0, 1)");
+  require(p.scene.solid_fraction > 0.0 && p.scene.solid_fraction <= 0.74, "scene.solid_fraction",
+          p.scene.solid_fraction, "must be in (0, 0.74]");
+  require(finite_pos(p.scene.settle_ke_fraction), "scene.settle_ke_fraction", p.scene.settle_ke_fraction,
+          "must be > 0");
+  require(finite_pos(p.scene.settle_max_time), "scene.settle_max_time", p.scene.settle_max_time,
+          "must be > 0 [s]");
+}
+
+DerivedConstants derive_constants(const SimulationParams& p, const bool present[kNumSpecies]) {
+  DerivedConstants c;
+  c.k_n = p.contact.k_n * p.numerics.stiffness_scale;
+  c.k_s = p.contact.k_s_ratio * c.k_n;
+  double d_min = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < kNumSpecies; ++s) {
+    const double d = p.scene.species[s].diameter;
+    c.species_present[s] = present[s];
+    c.radius[s] = 0.5 * d;
+    c.mass[s] = p.scene.species[s].density * sphere_volume(d);
+    c.inv_mass[s] = 1.0 / c.mass[s];
+    c.inv_inertia[s] = 1.0 / (0.4 * c.mass[s] * c.radius[s] * c.radius[s]);
+    c.gamma_n_pw[s] = normal_damping(c.k_n, c.mass[s], p.contact.restitution_pw);
+    c.contact_time_pw[s] = contact_time(c.k_n, c.mass[s], p.contact.restitution_pw);
+    if (present[s]) d_min = std::min(d_min, d);
+  }
+  if (!std::isfinite(d_min)) d_min = std::min(p.scene.species[0].diameter, p.scene.species[1].diameter);
+  for (int a = 0; a < kNumSpecies; ++a) {
+    for (int b = a; b < kNumSpecies; ++b) {
+      const int k = a + b;
+      const double m_eff = effective_mass(c.mass[a], c.mass[b]);
+      c.gamma_n_pp[k] = normal_damping(c.k_n, m_eff, p.contact.restitution_pp);
+      c.gamma_s_pp[k] = p.contact.gamma_s_ratio * c.gamma_n_pp[k];
+      c.contact_time_pp[k] = contact_time(c.k_n, m_eff, p.contact.restitution_pp);
+    }
+  }
+  if (p.numerics.dt > 0.0) {
+    c.dt = p.numerics.dt;
+  } else {
+    double t_min = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < kNumSpecies; ++a) {
+      if (!present[a]) continue;
+      t_min = std::min(t_min, c.contact_time_pw[a]);
+      for (int b = a; b < kNumSpecies; ++b)
+        if (present[b]) t_min = std::min(t_min, c.contact_time_pp[a + b]);
+    }
+    if (!std::isfinite(t_min)) t_min = c.contact_time_pp[0];
+    c.dt = t_min / p.numerics.steps_per_contact;
+  }
+  c.skin = p.numerics.skin > 0.0 ? p.numerics.skin : 0.25 * d_min;
+  return c;
+}
+
+std::vector<StabilityLimit> stability_limits(const DerivedConstants& c) {
+  // The worst case of each limit over the pair kinds / species present.
+  StabilityLimit normal{"normal contact (omega0 dt < 2 (sqrt(1 + zeta^2) - zeta))", "", 0, 1, 0};
+  StabilityLimit spring{"wall tangential spring (sqrt(3.5 k_s / m) dt < 2)", "", 0, 2, 0};
+  StabilityLimit viscous{"viscous tangential (gamma_s dt / ((2/7) m_eff) < 2)", "", 0, 2, 0};
+  double worst_normal = -1;
+  const auto consider_normal = [&](const std::string& who, double m_eff, double gamma_n) {
+    const double omega0 = std::sqrt(c.k_n / m_eff);
+    const double zeta = gamma_n / (2.0 * std::sqrt(c.k_n * m_eff));
+    const double limit = verlet_stability_limit(zeta);
+    const double value = omega0 * c.dt;
+    if (value / limit > worst_normal) {
+      worst_normal = value / limit;
+      normal = {normal.name, who, value, limit, limit / omega0};
+    }
+  };
+  for (int a = 0; a < kNumSpecies; ++a) {
+    if (!c.species_present[a]) continue;
+    consider_normal(std::string(kSpeciesName[a]) + "-wall", c.mass[a], c.gamma_n_pw[a]);
+    const double w = std::sqrt(3.5 * c.k_s / c.mass[a]);
+    if (w * c.dt > spring.value) spring = {spring.name, kSpeciesName[a], w * c.dt, 2.0, 2.0 / w};
+    for (int b = a; b < kNumSpecies; ++b) {
+      if (!c.species_present[b]) continue;
+      const int k = a + b;
+      const double m_eff = effective_mass(c.mass[a], c.mass[b]);
+      consider_normal(kPairName[k], m_eff, c.gamma_n_pp[k]);
+      const double t_mass = (2.0 / 7.0) * m_eff;
+      const double v = c.gamma_s_pp[k] * c.dt / t_mass;
+      if (v >= viscous.value) {
+        viscous = {viscous.name, kPairName[k], v, 2.0,
+                   c.gamma_s_pp[k] > 0 ? 2.0 * t_mass / c.gamma_s_pp[k] : std::numeric_limits<double>::infinity()};
+      }
+    }
+  }
+  return {normal, spring, viscous};
+}
+
+double kinetic_energy(const SimulationState& s, const DerivedConstants& c) {
+  if (s.size() == 0) return 0.0;
+  double sum = 0.0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const int sp = s.species[i];
+    sum += 0.5 * c.mass[sp] * s.velocity[i].squaredNorm() + 0.5 / c.inv_inertia[sp] * s.omega[i].squaredNorm();
+  }
+  return sum / static_cast<double>(s.size());
+}
+
+Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
+  validate(state_.params);
+  const std::size_t n = state_.size();
+  if (state_.species.size() != n || state_.radius.size() != n || state_.position.size() != n ||
+      state_.velocity.size() != n || state_.omega.size() != n)
+    throw std::invalid_argument("SimulationState: per-particle arrays differ in length");
+  bool present[kNumSpecies] = {false, false};
+  for (uint8_t sp : state_.species) {
+    if (sp >= kNumSpecies) throw std::invalid_argument("SimulationState: species index out of range");
+    present[sp] = true;
+  }
+  c_ = derive_constants(state_.params, present);
+
+  for (const StabilityLimit& lim : stability_limits(c_)) {
+    if (lim.value < lim.limit) continue;
+    const std::string msg = "time step dt = " + fmt(c_.dt) + " s violates the " + lim.name + " limit for " +
+                            lim.pair + ": value " + fmt(lim.value) + " >= " + fmt(lim.limit) +
+                            "; the largest stable dt is " + fmt(lim.max_dt) + " s";
+    if (!state_.params.numerics.allow_unstable_dt)
+      throw std::invalid_argument(msg + " (set numerics.allow_unstable_dt to run anyway)");
+    warnings_.push_back("warning: " + msg + " (running anyway: numerics.allow_unstable_dt)");
+  }
+
+  slot_force_.clear();
+  row_force_.assign(n, Vec3::Zero());
+  row_cross_.assign(n, Vec3::Zero());
+  for (auto& w : state_.wall_spring)
+    if (w.size() != n) w.assign(n, Vec3::Zero());
+
+  if (state_.force.size() != n || state_.torque.size() != n || state_.reference_position.size() != n) {
+    // Fresh state: sort, build the list, and evaluate the forces of the resting drum.
+    state_.force.assign(n, Vec3::Zero());
+    state_.torque.assign(n, Vec3::Zero());
+    rebuild_neighbors(/*resort=*/true);
+    compute_forces(0.0, Update::none);
+  } else {
+    rebuild_neighbors(/*resort=*/false);
+  }
+  max_disp_sq_ = max_displacement_sq();
+}
+
+static int thread_count(const SimulationParams& p) {
+  return p.numerics.threads > 0 ? p.numerics.threads : omp_get_max_threads();
+}
+
+void Simulation::rebuild_neighbors(bool resort) {
+  const double r_max = std::max(c_.species_present[kLarge] ? c_.radius[kLarge] : 0.0,
+                                c_.species_present[kSmall] ? c_.radius[kSmall] : 0.0);
+  const CellGrid grid = make_grid(state_.params.drum.radius, state_.params.drum.length, 2.0 * r_max + c_.skin);
+  const std::size_t n = state_.size();
+  if (resort) {
+    const std::vector<int32_t> order = cell_order(grid, state_.position);
+    const auto permute = [&](auto& v) {
+      std::remove_reference_t<decltype(v)> out(n);
+      for (std::size_t k = 0; k < n; ++k) out[k] = v[order[k]];
+      v.swap(out);
+    };
+    permute(state_.id);
+    permute(state_.species);
+    permute(state_.radius);
+    permute(state_.position);
+    permute(state_.velocity);
+    permute(state_.omega);
+    permute(state_.force);
+    permute(state_.torque);
+    for (auto& w : state_.wall_spring) permute(w);
+    state_.reference_position = state_.position;
+    ++state_.neighbor_builds;
+  }
+  const int nt = thread_count(state_.params);
+  omp_set_num_threads(nt);
+  build_neighbor_list(grid, state_.reference_position, state_.radius, c_.skin, list_);
+  slot_force_.resize(list_.slots());
+  slot_cross_.resize(list_.slots());
+  slot_active_.assign(list_.slots(), 0);
+  max_disp_sq_ = 0.0;
+}
+
+double Simulation::max_displacement_sq() const {
+  double m = 0.0;
+  for (std::size_t i = 0; i < state_.size(); ++i)
+    m = std::max(m, (state_.position[i] - state_.reference_position[i]).squaredNorm());
+  return m;
+}
+
+void Simulation::reset_clock() {
+  state_.step = 0;
+  state_.time = 0.0;
+  state_.drum_angle = 0.0;
+}
+
+// Forces and torques at the current positions (pair pass, then a per-particle gather with
+// walls and gravity), followed by the integrator's per-particle update:
+//   velocity Verlet:   v += dt/2 a                    (closing kick)
+//   symplectic Euler:  v += dt a; x += dt v           (kick and drift)
+// Each particle's sum runs over its contacts in list order: bit-identical for any thread count.
+void Simulation::compute_forces(double wall_omega, Update update) {
+  SimulationState& s = state_;
+  const int n = static_cast<int>(s.size());
+  const int nt = thread_count(s.params);
+  const ContactParams& cp = s.params.contact;
+  const double k_n = c_.k_n, k_s = c_.k_s, dt = c_.dt;
+  const double mu_pp = cp.mu_pp, mu_pw = cp.mu_pw;
+  const bool clip = cp.clip_attraction;
+  const double R = s.params.drum.radius, half_length = 0.5 * s.params.drum.length;
+  const double g = s.params.drum.gravity;
+  const double kick = update == Update::half_kick ? 0.5 * dt : dt;
+
+  const Vec3* x = s.position.data();
+  const Vec3* v = s.velocity.data();
+  const Vec3* w = s.omega.data();
+  const double* rad = s.radius.data();
+  const uint8_t* sp = s.species.data();
+  const int32_t* row_start = list_.row_start.data();
+  const int32_t* partner = list_.partner.data();
+  Vec3* slot_f = slot_force_.data();
+  Vec3* slot_c = slot_cross_.data();
+  uint8_t* active = slot_active_.data();
+
+  int64_t pair_contacts = 0, wall_contacts = 0;
+  double max_ratio = 0.0;
+  int bad = 0;
+
+  // Pass 1: every listed pair once; the row particle keeps its own running sum.
+#pragma omp parallel for schedule(static) num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
+  for (int i = 0; i < n; ++i) {
+    const Vec3 xi = x[i], vi = v[i], wi = w[i];
+    const double ri = rad[i];
+    const int si = sp[i];
+    Vec3 f_sum = Vec3::Zero(), c_sum = Vec3::Zero();
+    for (int slot = row_start[i]; slot < row_start[i + 1]; ++slot) {
+      const int j = partner[slot];
+      const Vec3 d = xi - x[j];
+      const double dist_sq = d.squaredNorm();
+      const double rj = rad[j];
+      const double r_sum = ri + rj;
+      if (dist_sq >= r_sum * r_sum) {
+        active[slot] = 0;
+        continue;
+      }
+      const double dist = std::sqrt(dist_sq);
+      const Vec3 normal = d * (1.0 / dist);  // from j to i
+      const double overlap = r_sum - dist;
+      const int kind = si + sp[j];
+      // Relative velocity of i with respect to j at the contact point.
+      const Vec3 rel_v = vi - v[j] - (ri * wi + rj * w[j]).cross(normal);
+      const double normal_speed = rel_v.dot(normal);
+      double f_n = k_n * overlap - c_.gamma_n_pp[kind] * normal_speed;
+      if (clip && f_n < 0.0) f_n = 0.0;
+      const Vec3 slip = rel_v - normal_speed * normal;
+      Vec3 f_t = -c_.gamma_s_pp[kind] * slip;  // viscous, capped by Coulomb
+      const double cap = mu_pp * std::abs(f_n);
+      const double f_t_sq = f_t.squaredNorm();
+      if (f_t_sq > cap * cap) f_t *= cap / std::sqrt(f_t_sq);
+      const Vec3 f = f_n * normal + f_t;
+      const Vec3 cross = normal.cross(f_t);
+      slot_f[slot] = f;
+      slot_c[slot] = cross;
+      active[slot] = 1;
+      f_sum += f;
+      c_sum += cross;
+      ++pair_contacts;
+      max_ratio = std::max(max_ratio, overlap / std::min(ri, rj));
+    }
+    row_force_[i] = f_sum;
+    row_cross_[i] = c_sum;
+  }
+
+  // Pass 2: gather partner contributions, add walls and gravity, update the particle.
+  const int32_t* rev_start = list_.rev_start.data();
+  const int32_t* rev_slot = list_.rev_slot.data();
+  Vec3* spring[kNumWallSurfaces] = {s.wall_spring[0].data(), s.wall_spring[1].data(), s.wall_spring[2].data()};
+  Vec3* xw = s.position.data();
+  Vec3* vw = s.velocity.data();
+  Vec3* ww = s.omega.data();
+  Vec3* fw = s.force.data();
+  Vec3* tw = s.torque.data();
+  const Vec3* xref = s.reference_position.data();
+  double max_disp_sq = 0.0;
+#pragma omp parallel for schedule(static) num_threads(nt) reduction(+ : wall_contacts) \
+    reduction(max : max_ratio, max_disp_sq) reduction(| : bad)
+  for (int i = 0; i < n; ++i) {
+    Vec3 f = row_force_[i];
+    Vec3 c = row_cross_[i];
+    for (int k = rev_start[i]; k < rev_start[i + 1]; ++k) {
+      const int slot = rev_slot[k];
+      if (!active[slot]) continue;
+      f -= slot_f[slot];
+      c += slot_c[slot];
+    }
+    const Vec3 xi = x[i], vi = v[i], wi = w[i];
+    const double ri = rad[i];
+    const int si = sp[i];
+
+    // Wall contact with the static-friction spring (seed eq. for F_s^pw). `normal` points from
+    // the wall into the particle; `contact` is the contact point on the wall surface.
+    const auto wall = [&](int surface, double overlap, const Vec3& normal, const Vec3& contact) {
+      Vec3& hist = spring[surface][i];
+      if (overlap <= 0.0) {
+        hist.setZero();
+        return;
+      }
+      ++wall_contacts;
+      max_ratio = std::max(max_ratio, overlap / ri);
+      const Vec3 wall_v(-wall_omega * contact.y(), wall_omega * contact.x(), 0.0);
+      const Vec3 rel_v = vi - ri * wi.cross(normal) - wall_v;
+      const double normal_speed = rel_v.dot(normal);
+      double f_n = k_n * overlap - c_.gamma_n_pw[si] * normal_speed;
+      if (clip && f_n < 0.0) f_n = 0.0;
+      const Vec3 slip = rel_v - normal_speed * normal;
+      // Keep the history in the current tangent plane at its length, then integrate the slip.
+      Vec3 h = hist;
+      const double h_n = h.dot(normal);
+      if (h_n != 0.0) {
+        const double old_sq = h.squaredNorm();
+        h -= h_n * normal;
+        const double new_sq = h.squaredNorm();
+        if (new_sq > 0.0) h *= std::sqrt(old_sq / new_sq);
+      }
+      h += dt * slip;
+      Vec3 f_t = -k_s * h;
+      const double cap = mu_pw * std::abs(f_n);
+      const double f_t_sq = f_t.squaredNorm();
+      if (f_t_sq > cap * cap) {
+        const double scale = cap / std::sqrt(f_t_sq);
+        f_t *= scale;
+        h *= scale;  // truncate the spring at the Coulomb limit: h = -f_t / k_s
+      }
+      hist = h;
+      f += f_n * normal + f_t;
+      c += normal.cross(f_t);
+    };
+
+    const double rp_sq = xi.x() * xi.x() + xi.y() * xi.y();
+    const double reach = R - ri;
+    if (rp_sq > reach * reach) {
+      const double rp = std::sqrt(rp_sq);
+      const Vec3 normal(-xi.x() / rp, -xi.y() / rp, 0.0);
+      wall(kMantle, ri - (R - rp), normal, Vec3(xi.x() * (R / rp), xi.y() * (R / rp), xi.z()));
+    } else {
+      spring[kMantle][i].setZero();
+    }
+    wall(kCapLow, ri - (xi.z() + half_length), Vec3(0.0, 0.0, 1.0), Vec3(xi.x(), xi.y(), -half_length));
+    wall(kCapHigh, ri - (half_length - xi.z()), Vec3(0.0, 0.0, -1.0), Vec3(xi.x(), xi.y(), half_length));
+
+    f.y() -= c_.mass[si] * g;
+    const Vec3 t = -ri * c;
+    fw[i] = f;
+    tw[i] = t;
+    if (update != Update::none) {
+      vw[i] += (kick * c_.inv_mass[si]) * f;
+      ww[i] += (kick * c_.inv_inertia[si]) * t;
+      if (update == Update::kick_drift) {
+        xw[i] += dt * vw[i];
+        max_disp_sq = std::max(max_disp_sq, (xw[i] - xref[i]).squaredNorm());
+      }
+    }
+    if (!std::isfinite(f.sum() + t.sum() + vw[i].sum() + ww[i].sum() + xw[i].sum())) bad = 1;
+  }
+  if (update == Update::kick_drift) max_disp_sq_ = max_disp_sq;
+  stats_.pair_contacts = pair_contacts;
+  stats_.wall_contacts = wall_contacts;
+  stats_.max_overlap_ratio = max_ratio;
+  max_ratio_ = max_ratio;
+  bad_value_ = bad != 0;
+}
+
+void Simulation::step(bool omega_on) {
+  SimulationState& s = state_;
+  const double wall_omega = omega_on ? s.params.drum.omega : 0.0;
+  const double half_skin_sq = 0.25 * c_.skin * c_.skin;
+  if (s.params.numerics.integrator == Integrator::velocity_verlet) {
+    const int n = static_cast<int>(s.size());
+    const int nt = thread_count(s.params);
+    const double dt = c_.dt, h = 0.5 * c_.dt;
+    Vec3* x = s.position.data();
+    Vec3* v = s.velocity.data();
+    Vec3* w = s.omega.data();
+    const Vec3* f = s.force.data();
+    const Vec3* t = s.torque.data();
+    const Vec3* xref = s.reference_position.data();
+    const uint8_t* sp = s.species.data();
+    double max_disp_sq = 0.0;
+#pragma omp parallel for schedule(static) num_threads(nt) reduction(max : max_disp_sq)
+    for (int i = 0; i < n; ++i) {
+      const int si = sp[i];
+      v[i] += (h * c_.inv_mass[si]) * f[i];
+      w[i] += (h * c_.inv_inertia[si]) * t[i];
+      x[i] += dt * v[i];
+      max_disp_sq = std::max(max_disp_sq, (x[i] - xref[i]).squaredNorm());
+    }
+    // NaN compares false: a non-finite position forces a rebuild and is caught below.
+    if (!(max_disp_sq <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
+    compute_forces(wall_omega, Update::half_kick);
+  } else {
+    if (!(max_disp_sq_ <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
+    compute_forces(wall_omega, Update::kick_drift);
+  }
+  ++s.step;
+  s.time = static_cast<double>(s.step) * c_.dt;
+  if (omega_on) s.drum_angle = s.params.drum.omega * s.time;
+  if (bad_value_ || max_ratio_ > s.params.numerics.blowup_overlap_fraction) report_blowup();
+}
+
+void Simulation::run(int64_t n, bool omega_on) {
+  for (int64_t k = 0; k < n; ++k) step(omega_on);
+}
+
+void Simulation::report_blowup() const {
+  const SimulationState& s = state_;
+  const double limit = s.params.numerics.blowup_overlap_fraction;
+  const double R = s.params.drum.radius, half_length = 0.5 * s.params.drum.length;
+  std::ostringstream msg;
+  msg << "simulation blew up at step " << s.step << " (t = " << fmt(s.time) << " s): ";
+  const auto who = [&](std::size_t i) {
+    return "particle id " + std::to_string(s.id[i]) + " (" + kSpeciesName[s.species[i]] + ")";
+  };
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const auto finite = [](const Vec3& a) { return std::isfinite(a.sum()); };
+    const char* what = !finite(s.position[i]) ? "position" : !finite(s.velocity[i]) ? "velocity"
+                       : !finite(s.omega[i])  ? "angular velocity" : !finite(s.force[i]) ? "force"
+                       : !finite(s.torque[i]) ? "torque" : nullptr;
+    if (what) {
+      msg << who(i) << ": " << what << " is not finite";
+      throw BlowUpError(msg.str());
+    }
+  }
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const Vec3& x = s.position[i];
+    const double rp = std::hypot(x.x(), x.y());
+    if (rp > R || std::abs(x.z()) > half_length) {
+      msg << who(i) << " is outside the drum (r = " << fmt(rp) << " m, z = " << fmt(x.z()) << " m)";
+      throw BlowUpError(msg.str());
+    }
+  }
+  // Worst overlap, pairs first, in a fixed order.
+  double worst = -1;
+  std::string detail;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    for (int slot = list_.row_start[i]; slot < list_.row_start[i + 1]; ++slot) {
+      const int j = list_.partner[slot];
+      const double overlap = s.radius[i] + s.radius[j] - (s.position[i] - s.position[j]).norm();
+      const double ratio = overlap / std::min(s.radius[i], s.radius[j]);
+      if (ratio > worst) {
+        worst = ratio;
+        detail = who(i) + " and particle id " + std::to_string(s.id[j]) + ": overlap / smaller radius = " +
+                 fmt(ratio);
+      }
+    }
+    const Vec3& x = s.position[i];
+    const double ri = s.radius[i];
+    const double wall_overlap =
+        std::max({ri - (R - std::hypot(x.x(), x.y())), ri - (x.z() + half_length), ri - (half_length - x.z())});
+    if (wall_overlap / ri > worst) {
+      worst = wall_overlap / ri;
+      detail = who(i) + " and the drum wall: overlap / radius = " + fmt(worst);
+    }
+  }
+  msg << detail << " exceeds numerics.blowup_overlap_fraction = " << fmt(limit);
+  throw BlowUpError(msg.str());
+}
+
+}  // namespace segwave

@@ -1,0 +1,108 @@
+// The DEM engine: advances a SimulationState in time. Deterministic: the same state gives
+// the same bits after any number of steps for any OpenMP thread count.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "neighbor.h"
+#include "state.h"
+
+namespace segwave {
+
+// Per-pair-kind and per-species constants derived from SimulationParams. Pair kind of
+// species a, b is a + b (0 small-small, 1 small-large, 2 large-large).
+struct DerivedConstants {
+  double k_n = 0;                 // scaled normal stiffness [N/m]
+  double k_s = 0;                 // wall tangential spring [N/m]
+  double dt = 0;                  // time step [s]
+  double skin = 0;                // Verlet skin [m]
+  double mass[kNumSpecies] = {};
+  double inv_mass[kNumSpecies] = {};
+  double inv_inertia[kNumSpecies] = {};  // 1 / (2/5 m r^2)
+  double radius[kNumSpecies] = {};
+  double gamma_n_pp[3] = {};      // per pair kind [kg/s]
+  double gamma_s_pp[3] = {};      // per pair kind [kg/s]
+  double gamma_n_pw[kNumSpecies] = {};
+  double contact_time_pp[3] = {};
+  double contact_time_pw[kNumSpecies] = {};
+  bool species_present[kNumSpecies] = {};
+};
+
+// Throws std::invalid_argument naming the parameter, its value and the allowed range.
+void validate(const SimulationParams& p);
+// Constants for the species present (counts > 0 in `present`). dt resolved from
+// steps_per_contact when numerics.dt == 0.
+DerivedConstants derive_constants(const SimulationParams& p, const bool present[kNumSpecies]);
+
+// One of the three explicit-integration limits of docs/physics.md, for the worst pair.
+struct StabilityLimit {
+  std::string name;       // "normal contact", "wall tangential spring", "viscous tangential"
+  std::string pair;       // which pair kind or species sets it
+  double value;           // the dimensionless number at the current dt
+  double limit;           // the value at which the method fails
+  double max_dt;          // largest stable dt [s]
+};
+std::vector<StabilityLimit> stability_limits(const DerivedConstants& c);
+
+// Thrown when a run becomes unphysical; the state must not be saved.
+class BlowUpError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct StepStats {
+  double max_overlap_ratio = 0;   // max overlap / smaller radius over the last step's contacts
+  int64_t pair_contacts = 0;      // particle-particle contacts in the last step
+  int64_t wall_contacts = 0;
+};
+
+class Simulation {
+ public:
+  // Takes the state over. A state with no forces yet (force.empty()) gets its neighbour list
+  // built and its forces computed; a restored state has its list rebuilt from
+  // reference_position. Throws std::invalid_argument when dt violates a stability limit and
+  // numerics.allow_unstable_dt is false (warnings go to `warnings()` otherwise).
+  explicit Simulation(SimulationState state);
+
+  // Advances n steps. `omega_on` false keeps the drum at rest (settling).
+  void run(int64_t n, bool omega_on = true);
+  void step(bool omega_on = true);
+
+  const SimulationState& state() const { return state_; }
+  SimulationState& mutable_state() { return state_; }
+  const DerivedConstants& constants() const { return c_; }
+  const NeighborList& neighbors() const { return list_; }
+  const StepStats& last_stats() const { return stats_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }
+
+  // Restarts the clock at t = 0 (end of settling) without touching particles.
+  void reset_clock();
+
+ private:
+  enum class Update { none, half_kick, kick_drift };
+  void rebuild_neighbors(bool resort);
+  void compute_forces(double wall_omega, Update update);
+  [[noreturn]] void report_blowup() const;
+  double max_displacement_sq() const;
+
+  SimulationState state_;
+  DerivedConstants c_;
+  NeighborList list_;
+  StepStats stats_;
+  std::vector<std::string> warnings_;
+  // Per-slot scratch of the pair pass (force on the row particle, n x F_t) and per-particle
+  // row sums. Never part of the state: recomputed every step.
+  std::vector<Vec3> slot_force_, slot_cross_, row_force_, row_cross_;
+  std::vector<uint8_t> slot_active_;
+  double max_disp_sq_ = 0;
+  bool bad_value_ = false;       // a non-finite value appeared in the last step
+  double max_ratio_ = 0;         // max overlap / radius (pairs: smaller radius) in the last step
+};
+
+// Mean kinetic energy (translation + rotation) per particle [J]. Fixed summation order.
+double kinetic_energy(const SimulationState& s, const DerivedConstants& c);
+
+}  // namespace segwave

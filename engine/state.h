@@ -1,0 +1,58 @@
+// SimulationState: everything a restart needs, and nothing derived that could disagree.
+// SI units. Per-particle fields are structure-of-arrays in the current particle order
+// (particles are re-sorted by neighbour cell at every list rebuild; `id` is the stable
+// identity). Never resized during a run.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "params.h"
+
+namespace segwave {
+
+using Vec3 = Eigen::Vector3d;
+
+// Wall surfaces that carry a tangential-spring history per particle.
+enum WallSurface : int { kMantle = 0, kCapLow = 1, kCapHigh = 2, kNumWallSurfaces = 3 };
+
+struct SimulationState {
+  SimulationParams params;
+
+  // Particles.
+  std::vector<int32_t> id;        // stable identity, 0..N-1 at construction
+  std::vector<uint8_t> species;   // kSmall or kLarge
+  std::vector<double> radius;     // [m]
+  std::vector<Vec3> position;     // [m]
+  std::vector<Vec3> velocity;     // [m/s], at the step boundary
+  std::vector<Vec3> omega;        // angular velocity [rad/s]
+  std::vector<Vec3> force;        // total force at the current positions [N] (velocity Verlet's first kick)
+  std::vector<Vec3> torque;       // total torque [N m]
+  // Static-friction spring of each particle on each wall surface: integral of the tangential
+  // slip velocity [m], kept in the tangent plane, zero while out of contact.
+  std::array<std::vector<Vec3>, kNumWallSurfaces> wall_spring;
+
+  // Neighbour list: the positions at the last rebuild; the list is a pure function of these
+  // and the particle order, so it is rebuilt identically after a restart.
+  std::vector<Vec3> reference_position;
+  int64_t neighbor_builds = 0;
+
+  int64_t step = 0;          // steps since rotation started (t = 0)
+  double time = 0.0;         // step * dt [s]
+  double drum_angle = 0.0;   // omega * time [rad]
+  uint64_t rng_state = 0;    // state of the scene builder's generator after placement
+
+  std::size_t size() const { return id.size(); }
+};
+
+// 64-bit FNV-1a over the bits of every per-particle array (in id order) and the counters:
+// equal hashes mean bit-identical states.
+uint64_t state_hash(const SimulationState& s);
+std::string hex64(uint64_t v);
+
+}  // namespace segwave

@@ -1,0 +1,11 @@
+add_library(segwave_study
+  presets.cpp
+  cli_util.cpp
+  cmd_drum.cpp
+  cmd_bench.cpp
+)
+target_include_directories(segwave_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(segwave_study PUBLIC segwave_engine Boost::program_options)
+
+add_executable(study main.cpp)
+target_link_libraries(study PRIVATE segwave_study)

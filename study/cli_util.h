@@ -1,0 +1,22 @@
+// Small helpers shared by the sub-commands.
+#pragma once
+
+#include <boost/program_options.hpp>
+
+#include <string>
+#include <vector>
+
+#include "commands.h"
+
+namespace segwave {
+
+// Parses `args` against `desc`; unknown options and bad values become UsageError naming the
+// option. Returns false (after printing the help) when --help was given.
+bool parse_options(const std::string& command, const std::vector<std::string>& args,
+                   const boost::program_options::options_description& desc,
+                   boost::program_options::variables_map& vm);
+
+// Human-readable seconds: "42 s", "3 min 05 s", "2 h 10 min".
+std::string format_duration(double seconds);
+
+}  // namespace segwave

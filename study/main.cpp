@@ -1,0 +1,65 @@
+// `study`: the segwave command line.
+#include <cstdio>
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+#include "simulation.h"
+#include "version.h"
+
+namespace {
+
+const char* kUsage =
+    "usage: study <command> [options]\n"
+    "\n"
+    "segwave: deterministic DEM of a binary granular mixture in a rotating drum\n"
+    "(Dury & Ristow 1999, radial segregation through axial migration).\n"
+    "\n"
+    "commands:\n"
+    "  drum     run one drum simulation with live progress and observables\n"
+    "  bench    time the paper scene and print particle-steps per second\n"
+    "\n"
+    "options:\n"
+    "  -h, --help     this help; `study <command> --help` for a command's options\n"
+    "  --version      version, git commit and build flags\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty()) {
+    std::cerr << kUsage;
+    return 2;
+  }
+  const std::string cmd = args[0];
+  args.erase(args.begin());
+  try {
+    if (cmd == "-h" || cmd == "--help" || cmd == "help") {
+      std::cout << kUsage;
+      return 0;
+    }
+    if (cmd == "--version") {
+      std::cout << "study (segwave) " << segwave::engine_version() << "\ngit commit " << segwave::engine_git_commit()
+                << "\nbuild flags " << segwave::engine_build_flags() << "\n";
+      return 0;
+    }
+    if (cmd == "drum") return segwave::cmd_drum(args);
+    if (cmd == "bench") return segwave::cmd_bench(args);
+    std::cerr << "study: unknown command '" << cmd << "'\n\n" << kUsage;
+    return 2;
+  } catch (const segwave::UsageError& e) {
+    std::cerr << "study " << cmd << ": " << e.what() << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "study " << cmd << ": " << e.what() << "\n";
+    return 2;
+  } catch (const segwave::BlowUpError& e) {
+    std::cerr << "study " << cmd << ": " << e.what() << "\n";
+    return 3;
+  } catch (const std::exception& e) {
+    std::cerr << "study " << cmd << ": error: " << e.what() << "\n";
+    return 1;
+  }
+}
