@@ -1,0 +1,5 @@
+add_executable(segwave_verification_tests
+  test_verification_smoke.cpp
+)
+target_link_libraries(segwave_verification_tests PRIVATE segwave_engine GTest::gtest_main)
+gtest_discover_tests(segwave_verification_tests DISCOVERY_TIMEOUT 60)
