@@ -12,6 +12,31 @@ namespace segwave {
 
 namespace {
 double sphere_volume(double d) { return std::numbers::pi / 6.0 * d * d * d; }
+
+// Lattice sites with nearest-neighbour distance `spacing` inside the cylinder of radius
+// `reach` and z in [z_lo, z_hi], lowest (y) first, ties broken by z then x.
+std::vector<Vec3> lattice_sites(bool fcc, double spacing, double reach, double z_lo, double z_hi) {
+  const double a = fcc ? std::sqrt(2.0) * spacing : spacing;  // cubic cell edge
+  const std::vector<Vec3> basis = fcc ? std::vector<Vec3>{{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}}
+                                      : std::vector<Vec3>{{0, 0, 0}};
+  const int nxy = static_cast<int>(std::ceil(2.0 * reach / a)) + 1;
+  const int nz = static_cast<int>(std::ceil((z_hi - z_lo) / a)) + 1;
+  std::vector<Vec3> sites;
+  for (int iy = 0; iy < nxy; ++iy)
+    for (int iz = 0; iz < nz; ++iz)
+      for (int ix = 0; ix < nxy; ++ix)
+        for (const Vec3& b : basis) {
+          const Vec3 x(-reach + (ix + b.x()) * a, -reach + (iy + b.y()) * a, z_lo + (iz + b.z()) * a);
+          if (x.z() > z_hi || x.x() * x.x() + x.y() * x.y() > reach * reach) continue;
+          sites.push_back(x);
+        }
+  std::sort(sites.begin(), sites.end(), [](const Vec3& p, const Vec3& q) {
+    if (p.y() != q.y()) return p.y() < q.y();
+    if (p.z() != q.z()) return p.z() < q.z();
+    return p.x() < q.x();
+  });
+  return sites;
+}
 }  // namespace
 
 ParticleCounts particle_counts(const SimulationParams& p) {
@@ -58,20 +83,10 @@ SimulationState place_particles(const SimulationParams& p) {
     const double z_lo = sp == kSmall ? -half_length + r + margin : r + margin;
     const double z_hi = sp == kSmall ? -r - margin : half_length - r - margin;
     const double reach = R - r - margin - jitter * std::sqrt(3.0);
-    std::vector<Vec3> sites;
-    const int nz = static_cast<int>(std::floor((z_hi - z_lo) / spacing)) + 1;
-    const int nxy = static_cast<int>(std::floor(2.0 * reach / spacing)) + 1;
-    const double xy0 = -0.5 * (nxy - 1) * spacing;
-    for (int iy = 0; iy < nxy; ++iy)
-      for (int iz = 0; iz < nz; ++iz)
-        for (int ix = 0; ix < nxy; ++ix) {
-          const double x = xy0 + ix * spacing, y = xy0 + iy * spacing;
-          const double z = sp == kSmall ? z_hi - iz * spacing : z_lo + iz * spacing;
-          if (z < z_lo - 1e-12 || z > z_hi + 1e-12) continue;
-          if (x * x + y * y > reach * reach) continue;
-          sites.emplace_back(x, y, z);
-        }
-    // Sites are generated bottom layer first (y ascending), so the first `want` fill from below.
+    // A loose simple-cubic lattice collapses into a random packing while settling; small
+    // drums, where it has too few sites, get a face-centred cubic lattice instead.
+    std::vector<Vec3> sites = lattice_sites(false, spacing, reach, z_lo, z_hi);
+    if (static_cast<int64_t>(sites.size()) < want) sites = lattice_sites(true, spacing, reach, z_lo, z_hi);
     if (static_cast<int64_t>(sites.size()) < want)
       throw std::invalid_argument("scene: " + std::to_string(want) + std::string(sp == kSmall ? " small" : " large") +
                                   " particles do not fit into their half of the drum (at most " +
