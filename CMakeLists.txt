@@ -10,7 +10,7 @@ endif()
 
 # Determinism: no fused multiply-add contraction, no fast-math, baseline x86-64 code
 # (no -march=native) so that the same source gives the same bits on every machine.
-add_compile_options(-Wall -Wextra -ffp-contract=off -fno-fast-math)
+add_compile_options(-Wall -Wextra -ffp-contract=off -fno-fast-math -fno-math-errno)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
@@ -22,7 +22,7 @@ add_custom_target(segwave_version ALL
   COMMAND ${CMAKE_COMMAND}
     -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${SEGWAVE_GENERATED}/segwave_version.h
     -DVERSION=${PROJECT_VERSION}
-    "-DFLAGS=${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS} -Wall -Wextra -ffp-contract=off -fno-fast-math"
+    "-DFLAGS=${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS} -Wall -Wextra -ffp-contract=off -fno-fast-math -fno-math-errno"
     -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
   BYPRODUCTS ${SEGWAVE_GENERATED}/segwave_version.h)
 

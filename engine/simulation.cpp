@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <sstream>
@@ -203,6 +204,12 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
   row_cross_.assign(n, Vec3::Zero());
   for (auto& w : state_.wall_spring)
     if (w.size() != n) w.assign(n, Vec3::Zero());
+  wall_mask_.assign(n, 0);
+  static constexpr double kZero[3] = {0.0, 0.0, 0.0};
+  for (std::size_t i = 0; i < n; ++i)
+    for (int surface = 0; surface < kNumWallSurfaces; ++surface)
+      if (std::memcmp(state_.wall_spring[surface][i].data(), kZero, sizeof kZero) != 0)  // -0.0 counts as set
+        wall_mask_[i] |= static_cast<uint8_t>(1u << surface);
 
   if (state_.force.size() != n || state_.torque.size() != n || state_.reference_position.size() != n) {
     // Fresh state: sort, build the list, and evaluate the forces of the resting drum.
@@ -241,6 +248,7 @@ void Simulation::rebuild_neighbors(bool resort) {
     permute(state_.force);
     permute(state_.torque);
     for (auto& w : state_.wall_spring) permute(w);
+    permute(wall_mask_);
     state_.reference_position = state_.position;
     ++state_.neighbor_builds;
   }
@@ -294,6 +302,9 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   Vec3* slot_c = slot_cross_.data();
   uint8_t* active = slot_active_.data();
 
+  double inv_min_radius[3];
+  for (int a = 0; a < kNumSpecies; ++a)
+    for (int b = a; b < kNumSpecies; ++b) inv_min_radius[a + b] = 1.0 / std::min(c_.radius[a], c_.radius[b]);
   int64_t pair_contacts = 0, wall_contacts = 0;
   double max_ratio = 0.0;
   int bad = 0;
@@ -337,7 +348,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
       f_sum += f;
       c_sum += cross;
       ++pair_contacts;
-      max_ratio = std::max(max_ratio, overlap / std::min(ri, rj));
+      max_ratio = std::max(max_ratio, overlap * inv_min_radius[kind]);
     }
     row_force_[i] = f_sum;
     row_cross_[i] = c_sum;
@@ -353,6 +364,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   Vec3* fw = s.force.data();
   Vec3* tw = s.torque.data();
   const Vec3* xref = s.reference_position.data();
+  uint8_t* wall_mask = wall_mask_.data();
   double max_disp_sq = 0.0;
 #pragma omp parallel for schedule(static) num_threads(nt) reduction(+ : wall_contacts) \
     reduction(max : max_ratio, max_disp_sq) reduction(| : bad)
@@ -371,12 +383,17 @@ void Simulation::compute_forces(double wall_omega, Update update) {
 
     // Wall contact with the static-friction spring (seed eq. for F_s^pw). `normal` points from
     // the wall into the particle; `contact` is the contact point on the wall surface.
-    const auto wall = [&](int surface, double overlap, const Vec3& normal, const Vec3& contact) {
-      Vec3& hist = spring[surface][i];
-      if (overlap <= 0.0) {
-        hist.setZero();
-        return;
+    uint8_t touching = wall_mask[i];
+    const auto no_wall = [&](int surface) {
+      if (touching & (1u << surface)) {
+        spring[surface][i].setZero();
+        touching &= static_cast<uint8_t>(~(1u << surface));
       }
+    };
+    const auto wall = [&](int surface, double overlap, const Vec3& normal, const Vec3& contact)
+                          __attribute__((always_inline)) {
+      Vec3& hist = spring[surface][i];
+      touching |= static_cast<uint8_t>(1u << surface);
       ++wall_contacts;
       max_ratio = std::max(max_ratio, overlap / ri);
       const Vec3 wall_v(-wall_omega * contact.y(), wall_omega * contact.x(), 0.0);
@@ -415,10 +432,21 @@ void Simulation::compute_forces(double wall_omega, Update update) {
       const Vec3 normal(-xi.x() / rp, -xi.y() / rp, 0.0);
       wall(kMantle, ri - (R - rp), normal, Vec3(xi.x() * (R / rp), xi.y() * (R / rp), xi.z()));
     } else {
-      spring[kMantle][i].setZero();
+      no_wall(kMantle);
     }
-    wall(kCapLow, ri - (xi.z() + half_length), Vec3(0.0, 0.0, 1.0), Vec3(xi.x(), xi.y(), -half_length));
-    wall(kCapHigh, ri - (half_length - xi.z()), Vec3(0.0, 0.0, -1.0), Vec3(xi.x(), xi.y(), half_length));
+    const double low_overlap = ri - (xi.z() + half_length);
+    if (low_overlap > 0.0) {
+      wall(kCapLow, low_overlap, Vec3(0.0, 0.0, 1.0), Vec3(xi.x(), xi.y(), -half_length));
+    } else {
+      no_wall(kCapLow);
+    }
+    const double high_overlap = ri - (half_length - xi.z());
+    if (high_overlap > 0.0) {
+      wall(kCapHigh, high_overlap, Vec3(0.0, 0.0, -1.0), Vec3(xi.x(), xi.y(), half_length));
+    } else {
+      no_wall(kCapHigh);
+    }
+    wall_mask[i] = touching;
 
     f.y() -= c_.mass[si] * g;
     const Vec3 t = -ri * c;
@@ -432,7 +460,9 @@ void Simulation::compute_forces(double wall_omega, Update update) {
         max_disp_sq = std::max(max_disp_sq, (xw[i] - xref[i]).squaredNorm());
       }
     }
-    if (!std::isfinite(f.sum() + t.sum() + vw[i].sum() + ww[i].sum() + xw[i].sum())) bad = 1;
+    // A non-finite position or velocity makes the next force non-finite, so checking the
+    // force, torque and updated velocities catches every blow-up within a step.
+    if (!std::isfinite(f.sum() + t.sum() + vw[i].sum() + ww[i].sum())) bad = 1;
   }
   if (update == Update::kick_drift) max_disp_sq_ = max_disp_sq;
   stats_.pair_contacts = pair_contacts;

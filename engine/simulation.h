@@ -97,6 +97,8 @@ class Simulation {
   // row sums. Never part of the state: recomputed every step.
   std::vector<Vec3> slot_force_, slot_cross_, row_force_, row_cross_;
   std::vector<uint8_t> slot_active_;
+  // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
+  std::vector<uint8_t> wall_mask_;
   double max_disp_sq_ = 0;
   bool bad_value_ = false;       // a non-finite value appeared in the last step
   double max_ratio_ = 0;         // max overlap / radius (pairs: smaller radius) in the last step

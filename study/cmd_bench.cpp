@@ -18,7 +18,7 @@ namespace po = boost::program_options;
 namespace segwave {
 
 int cmd_bench(const std::vector<std::string>& args) {
-  double ratio = 0.5, dt = 0.0, omega = 1.5;
+  double ratio = 0.5, dt = 0.0, omega = 1.5, skin = 0.0;
   int64_t steps = 20000, warmup = 2000;
   int threads = 0;
   std::string format = "table", initial, preset = "paper";
@@ -29,6 +29,7 @@ int cmd_bench(const std::vector<std::string>& args) {
       ("warmup", po::value(&warmup)->default_value(warmup), "rotating steps before timing")
       ("threads", po::value(&threads)->default_value(threads), "OpenMP threads (0 = default)")
       ("dt", po::value(&dt)->default_value(dt), "time step [s] (0 = t_c,min / 20)")
+      ("skin", po::value(&skin)->default_value(skin), "Verlet skin [m] (0 = 0.25 * smallest diameter)")
       ("omega", po::value(&omega)->default_value(omega), "drum rotation rate [rad/s]")
       ("preset", po::value(&preset)->default_value(preset), "scene: paper | demo")
       ("initial", po::value(&initial), "start from this LAMMPS data file (atom_style sphere) instead of settling")
@@ -44,6 +45,7 @@ int cmd_bench(const std::vector<std::string>& args) {
   p.numerics.dt = dt;
   p.numerics.threads = threads;
   p.drum.omega = omega;
+  p.numerics.skin = skin;
   const auto t_setup = std::chrono::steady_clock::now();
   Simulation sim = initial.empty() ? build_scene(p) : Simulation(read_lammps_data(initial, p));
   sim.run(warmup);
@@ -85,6 +87,7 @@ int cmd_bench(const std::vector<std::string>& args) {
     std::printf("ms / step            %.4f\n", 1e3 * seconds / steps);
     std::printf("contacts / particle  %.3f\n", cpp);
     std::printf("neighbour rebuilds   %lld\n", static_cast<long long>(rebuilds));
+    std::printf("list slots/particle  %.3f\n", static_cast<double>(sim.neighbors().slots()) / n);
     std::printf("state_hash           %s\n", hash.c_str());
   }
   return 0;
