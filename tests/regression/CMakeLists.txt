@@ -1,5 +1,5 @@
 add_executable(segwave_regression_tests
-  test_regression_smoke.cpp
+  test_determinism.cpp
 )
 target_link_libraries(segwave_regression_tests PRIVATE segwave_engine GTest::gtest_main)
 gtest_discover_tests(segwave_regression_tests DISCOVERY_TIMEOUT 60)
