@@ -78,7 +78,7 @@ SimulationState place_particles(const SimulationParams& p) {
     const double d = p.scene.species[sp].diameter, r = 0.5 * d;
     const double spacing = 1.02 * d;       // lattice pitch
     const double jitter = 0.009 * d;       // |jitter| < (spacing - d) / 2: never overlapping
-    const double margin = 0.005 * d;       // clearance from walls and the interface plane
+    const double margin = jitter + 0.005 * d;  // clearance from walls and the interface plane
     // z range of this species' half: small in [-L/2, 0), large in (0, L/2].
     const double z_lo = sp == kSmall ? -half_length + r + margin : r + margin;
     const double z_hi = sp == kSmall ? -r - margin : half_length - r - margin;
@@ -115,6 +115,7 @@ SettleReport settle(Simulation& sim, const std::function<void(const SettleReport
   rep.ke_threshold = p.scene.settle_ke_fraction * c.mass[kSmall] * p.drum.gravity * p.scene.species[kSmall].diameter;
   constexpr int kCheckEvery = 200;
   const int64_t max_steps = static_cast<int64_t>(std::ceil(p.scene.settle_max_time / c.dt));
+  sim.set_divider(true);
   while (true) {
     sim.run(kCheckEvery, /*omega_on=*/false);
     rep.steps += kCheckEvery;
@@ -129,6 +130,7 @@ SettleReport settle(Simulation& sim, const std::function<void(const SettleReport
                                std::to_string(rep.ke_per_particle) + " J, threshold " +
                                std::to_string(rep.ke_threshold) + " J)");
   }
+  sim.set_divider(false);
   sim.reset_clock();
   return rep;
 }

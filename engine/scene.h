@@ -29,7 +29,8 @@ struct SettleReport {
   double ke_threshold = 0;    // [J]
 };
 
-// Lets the placed bed settle under gravity in the resting drum until the mean kinetic energy
+// Lets the placed bed settle under gravity in the resting drum, behind a frictionless divider
+// plate at z = 0 that is removed at t = 0 (so the interface stays sharp), until the mean kinetic energy
 // per particle falls below settle_ke_fraction * m_small g d_small (checked every 200 steps);
 // then restarts the clock: t = 0 is when rotation starts. Throws std::runtime_error if it
 // does not settle within settle_max_time. `progress` (optional) is called at each check.

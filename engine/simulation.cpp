@@ -365,6 +365,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   Vec3* tw = s.torque.data();
   const Vec3* xref = s.reference_position.data();
   uint8_t* wall_mask = wall_mask_.data();
+  const bool divider = divider_;
   double max_disp_sq = 0.0;
 #pragma omp parallel for schedule(static) num_threads(nt) reduction(+ : wall_contacts) \
     reduction(max : max_ratio, max_disp_sq) reduction(| : bad)
@@ -447,6 +448,17 @@ void Simulation::compute_forces(double wall_omega, Update update) {
       no_wall(kCapHigh);
     }
     wall_mask[i] = touching;
+    if (divider) {
+      const double side = si == kSmall ? -1.0 : 1.0;  // small particles live in z < 0
+      const double overlap = ri - side * xi.z();
+      if (overlap > 0.0) {
+        max_ratio = std::max(max_ratio, overlap / ri);
+        const double normal_speed = side * vi.z();
+        double f_n = k_n * overlap - c_.gamma_n_pw[si] * normal_speed;
+        if (clip && f_n < 0.0) f_n = 0.0;
+        f.z() += side * f_n;
+      }
+    }
 
     f.y() -= c_.mass[si] * g;
     const Vec3 t = -ri * c;

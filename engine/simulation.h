@@ -81,6 +81,11 @@ class Simulation {
   // Restarts the clock at t = 0 (end of settling) without touching particles.
   void reset_clock();
 
+  // A frictionless divider plate at z = 0 that keeps small particles in z < 0 and large ones
+  // in z > 0 (normal law of the walls, no tangential force). Used while settling, removed at
+  // t = 0, like the divider of an experiment; not part of the state.
+  void set_divider(bool on) { divider_ = on; }
+
  private:
   enum class Update { none, half_kick, kick_drift };
   void rebuild_neighbors(bool resort);
@@ -100,6 +105,7 @@ class Simulation {
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
   double max_disp_sq_ = 0;
+  bool divider_ = false;
   bool bad_value_ = false;       // a non-finite value appeared in the last step
   double max_ratio_ = 0;         // max overlap / radius (pairs: smaller radius) in the last step
 };
