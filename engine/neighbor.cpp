@@ -88,12 +88,12 @@ std::vector<int32_t> cell_order(const CellGrid& grid, const std::vector<Eigen::V
 }
 
 void build_neighbor_list(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x,
-                         const std::vector<double>& radius, double skin, NeighborList& out) {
+                         const std::vector<double>& radius, double skin, int threads, NeighborList& out) {
   const int n = static_cast<int>(x.size());
   const CellIndex ci = index_cells(grid, x);
 
   out.row_start.assign(n + 1, 0);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
   for (int i = 0; i < n; ++i) {
     int count = 0;
     for_each_candidate(grid, ci, x, radius, skin, i, [&](int) { ++count; });
@@ -102,7 +102,7 @@ void build_neighbor_list(const CellGrid& grid, const std::vector<Eigen::Vector3d
   for (int i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
 
   out.partner.resize(out.row_start[n]);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
   for (int i = 0; i < n; ++i) {
     int slot = out.row_start[i];
     for_each_candidate(grid, ci, x, radius, skin, i, [&](int j) { out.partner[slot++] = j; });

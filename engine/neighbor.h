@@ -36,8 +36,8 @@ struct NeighborList {
 std::vector<int32_t> cell_order(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x);
 
 // Builds the list from positions `x` (already in cell order for locality; correctness does
-// not depend on it). Deterministic for any thread count.
+// not depend on it) with `threads` OpenMP threads. The same list for any thread count.
 void build_neighbor_list(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x,
-                         const std::vector<double>& radius, double skin, NeighborList& out);
+                         const std::vector<double>& radius, double skin, int threads, NeighborList& out);
 
 }  // namespace segwave

@@ -19,6 +19,11 @@ namespace {
 const char* kSpeciesName[kNumSpecies] = {"small", "large"};
 const char* kPairName[3] = {"small-small", "small-large", "large-large"};
 
+// Particles per OpenMP work item. Loops are scheduled dynamically so that a thread slowed by
+// other work on the machine does not hold the others up; each particle's arithmetic is the same
+// whichever thread does it, so results do not depend on the schedule.
+constexpr int kChunk = 256;
+
 std::string fmt(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.6g", v);
@@ -252,9 +257,7 @@ void Simulation::rebuild_neighbors(bool resort) {
     state_.reference_position = state_.position;
     ++state_.neighbor_builds;
   }
-  const int nt = thread_count(state_.params);
-  omp_set_num_threads(nt);
-  build_neighbor_list(grid, state_.reference_position, state_.radius, c_.skin, list_);
+  build_neighbor_list(grid, state_.reference_position, state_.radius, c_.skin, thread_count(state_.params), list_);
   slot_force_.resize(list_.slots());
   slot_cross_.resize(list_.slots());
   slot_active_.assign(list_.slots(), 0);
@@ -310,7 +313,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   int bad = 0;
 
   // Pass 1: every listed pair once; the row particle keeps its own running sum.
-#pragma omp parallel for schedule(static) num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
+#pragma omp parallel for schedule(dynamic, kChunk) num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
   for (int i = 0; i < n; ++i) {
     const Vec3 xi = x[i], vi = v[i], wi = w[i];
     const double ri = rad[i];
@@ -367,7 +370,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   uint8_t* wall_mask = wall_mask_.data();
   const bool divider = divider_;
   double max_disp_sq = 0.0;
-#pragma omp parallel for schedule(static) num_threads(nt) reduction(+ : wall_contacts) \
+#pragma omp parallel for schedule(dynamic, kChunk) num_threads(nt) reduction(+ : wall_contacts) \
     reduction(max : max_ratio, max_disp_sq) reduction(| : bad)
   for (int i = 0; i < n; ++i) {
     Vec3 f = row_force_[i];
@@ -500,7 +503,7 @@ void Simulation::step(bool omega_on) {
     const Vec3* xref = s.reference_position.data();
     const uint8_t* sp = s.species.data();
     double max_disp_sq = 0.0;
-#pragma omp parallel for schedule(static) num_threads(nt) reduction(max : max_disp_sq)
+#pragma omp parallel for schedule(dynamic, kChunk) num_threads(nt) reduction(max : max_disp_sq)
     for (int i = 0; i < n; ++i) {
       const int si = sp[i];
       v[i] += (h * c_.inv_mass[si]) * f[i];

@@ -63,7 +63,8 @@ int cmd_drum(const std::vector<std::string>& args) {
   const double n = static_cast<double>(sim.state().size());
   const double wall_start = wall();
   while (sim.state().step < total_steps) {
-    const int64_t todo = std::min(sample_steps, total_steps - sim.state().step);
+    int64_t todo = std::min(sample_steps, total_steps - sim.state().step);
+    if (total_steps - sim.state().step - todo < sample_steps / 2) todo = total_steps - sim.state().step;
     sim.run(todo);
     const SimulationState& s = sim.state();
     const double elapsed = wall() - wall_start;
