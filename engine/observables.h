@@ -10,12 +10,6 @@
 
 namespace segwave {
 
-struct SegregationParams {
-  double slice_width = 0.005;   // axial slice width [m]
-  int rings = 6;                // concentric rings of equal width R / rings
-  int min_species_count = 10;   // a slice with fewer particles of either species reads q = 0
-};
-
 struct SegregationProfile {
   std::vector<double> z;           // slice centres [m], ascending
   std::vector<double> q;           // q per slice, in [0, 1]
@@ -30,11 +24,6 @@ struct SegregationProfile {
 // the length. Particles are assigned by their centre.
 SegregationProfile segregation_profile(const SimulationState& s, double drum_radius, double drum_length,
                                        const SegregationParams& p);
-
-struct FrontParams {
-  double threshold = 0.1;              // q above which a slice belongs to the wave
-  double penetration_fraction = 0.05;  // large share of particle volume that counts as penetrated
-};
 
 // Leading edge of the segregation wave in the small-particle half (z < 0): the position
 // furthest from z = 0 at which q still exceeds the threshold, linearly interpolated between

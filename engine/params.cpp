@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <map>
 #include <stdexcept>
+#include <type_traits>
 
 #include "hash.h"
 #include "state.h"
@@ -22,45 +23,124 @@ std::string flag(bool b) { return b ? "true" : "false"; }
 
 const char* kSpeciesKey[kNumSpecies] = {"small", "large"};
 
+// The one list of canonical keys: `visit(key, field)` for every parameter that affects results.
+template <typename P, typename Visit>
+void visit_params(P& p, Visit&& visit) {
+  visit("drum.radius", p.drum.radius);
+  visit("drum.length", p.drum.length);
+  visit("drum.omega", p.drum.omega);
+  visit("drum.gravity", p.drum.gravity);
+  visit("contact.k_n", p.contact.k_n);
+  visit("contact.restitution_pp", p.contact.restitution_pp);
+  visit("contact.restitution_pw", p.contact.restitution_pw);
+  visit("contact.mu_pp", p.contact.mu_pp);
+  visit("contact.mu_pw", p.contact.mu_pw);
+  visit("contact.k_s_ratio", p.contact.k_s_ratio);
+  visit("contact.gamma_s_ratio", p.contact.gamma_s_ratio);
+  visit("contact.clip_attraction", p.contact.clip_attraction);
+  visit("numerics.dt", p.numerics.dt);
+  visit("numerics.steps_per_contact", p.numerics.steps_per_contact);
+  visit("numerics.stiffness_scale", p.numerics.stiffness_scale);
+  visit("numerics.integrator", p.numerics.integrator);
+  visit("numerics.skin", p.numerics.skin);
+  visit("numerics.allow_unstable_dt", p.numerics.allow_unstable_dt);
+  visit("numerics.blowup_overlap_fraction", p.numerics.blowup_overlap_fraction);
+  for (int s = 0; s < kNumSpecies; ++s) {
+    const std::string base = std::string("scene.") + kSpeciesKey[s] + ".";
+    visit(base + "diameter", p.scene.species[s].diameter);
+    visit(base + "density", p.scene.species[s].density);
+  }
+  visit("scene.n_small", p.scene.n_small);
+  visit("scene.n_large", p.scene.n_large);
+  visit("scene.n_total", p.scene.n_total);
+  visit("scene.fill_fraction", p.scene.fill_fraction);
+  visit("scene.solid_fraction", p.scene.solid_fraction);
+  visit("scene.seed", p.scene.seed);
+  visit("scene.settle_ke_fraction", p.scene.settle_ke_fraction);
+  visit("scene.settle_max_time", p.scene.settle_max_time);
+  visit("observe.sample_interval", p.observe.sample_interval);
+  visit("observe.segregation.slice_width", p.observe.segregation.slice_width);
+  visit("observe.segregation.rings", p.observe.segregation.rings);
+  visit("observe.segregation.min_species_count", p.observe.segregation.min_species_count);
+  visit("observe.front.threshold", p.observe.front.threshold);
+  visit("observe.front.penetration_fraction", p.observe.front.penetration_fraction);
+}
+
+std::string to_text(double v) { return num(v); }
+std::string to_text(int64_t v) { return num(v); }
+std::string to_text(uint64_t v) { return num(v); }
+std::string to_text(int v) { return std::to_string(v); }
+std::string to_text(bool v) { return flag(v); }
+std::string to_text(Integrator v) { return integrator_name(v); }
+
+void from_text(const std::string& key, const std::string& text, double& v) {
+  std::size_t used = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size()) throw std::invalid_argument(key + " = " + text + ": not a number");
+}
+template <typename Int>
+void from_text_int(const std::string& key, const std::string& text, Int& v) {
+  std::size_t used = 0;
+  long long x = 0;
+  unsigned long long ux = 0;
+  try {
+    if constexpr (std::is_unsigned_v<Int>) ux = std::stoull(text, &used);
+    else x = std::stoll(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || text.empty()) throw std::invalid_argument(key + " = " + text + ": not an integer");
+  if constexpr (std::is_unsigned_v<Int>) v = static_cast<Int>(ux);
+  else v = static_cast<Int>(x);
+}
+void from_text(const std::string& key, const std::string& text, int64_t& v) { from_text_int(key, text, v); }
+void from_text(const std::string& key, const std::string& text, uint64_t& v) { from_text_int(key, text, v); }
+void from_text(const std::string& key, const std::string& text, int& v) { from_text_int(key, text, v); }
+void from_text(const std::string& key, const std::string& text, bool& v) {
+  if (text != "true" && text != "false") throw std::invalid_argument(key + " = " + text + ": not true or false");
+  v = text == "true";
+}
+void from_text(const std::string& key, const std::string& text, Integrator& v) {
+  (void)key;
+  v = integrator_from_name(text);
+}
+
 }  // namespace
 
 std::string canonical_text(const SimulationParams& p) {
   std::map<std::string, std::string> kv;
-  kv["drum.radius"] = num(p.drum.radius);
-  kv["drum.length"] = num(p.drum.length);
-  kv["drum.omega"] = num(p.drum.omega);
-  kv["drum.gravity"] = num(p.drum.gravity);
-  kv["contact.k_n"] = num(p.contact.k_n);
-  kv["contact.restitution_pp"] = num(p.contact.restitution_pp);
-  kv["contact.restitution_pw"] = num(p.contact.restitution_pw);
-  kv["contact.mu_pp"] = num(p.contact.mu_pp);
-  kv["contact.mu_pw"] = num(p.contact.mu_pw);
-  kv["contact.k_s_ratio"] = num(p.contact.k_s_ratio);
-  kv["contact.gamma_s_ratio"] = num(p.contact.gamma_s_ratio);
-  kv["contact.clip_attraction"] = flag(p.contact.clip_attraction);
-  kv["numerics.dt"] = num(p.numerics.dt);
-  kv["numerics.steps_per_contact"] = num(p.numerics.steps_per_contact);
-  kv["numerics.stiffness_scale"] = num(p.numerics.stiffness_scale);
-  kv["numerics.integrator"] = integrator_name(p.numerics.integrator);
-  kv["numerics.skin"] = num(p.numerics.skin);
-  kv["numerics.allow_unstable_dt"] = flag(p.numerics.allow_unstable_dt);
-  kv["numerics.blowup_overlap_fraction"] = num(p.numerics.blowup_overlap_fraction);
-  for (int s = 0; s < kNumSpecies; ++s) {
-    const std::string base = std::string("scene.") + kSpeciesKey[s] + ".";
-    kv[base + "diameter"] = num(p.scene.species[s].diameter);
-    kv[base + "density"] = num(p.scene.species[s].density);
-  }
-  kv["scene.n_small"] = num(p.scene.n_small);
-  kv["scene.n_large"] = num(p.scene.n_large);
-  kv["scene.n_total"] = num(p.scene.n_total);
-  kv["scene.fill_fraction"] = num(p.scene.fill_fraction);
-  kv["scene.solid_fraction"] = num(p.scene.solid_fraction);
-  kv["scene.seed"] = num(p.scene.seed);
-  kv["scene.settle_ke_fraction"] = num(p.scene.settle_ke_fraction);
-  kv["scene.settle_max_time"] = num(p.scene.settle_max_time);
+  visit_params(p, [&](const std::string& key, const auto& field) { kv[key] = to_text(field); });
   std::string out;
   for (const auto& [k, v] : kv) out += k + " = " + v + "\n";
   return out;
+}
+
+SimulationParams params_from_canonical_text(const std::string& text) {
+  std::map<std::string, std::string> kv;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    if (line.empty()) continue;
+    const std::size_t eq = line.find(" = ");
+    if (eq == std::string::npos) throw std::invalid_argument("parameter text: malformed line \"" + line + "\"");
+    kv[line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  SimulationParams p;
+  visit_params(p, [&](const std::string& key, auto& field) {
+    auto it = kv.find(key);
+    if (it == kv.end()) throw std::invalid_argument("parameter text: missing key " + key);
+    from_text(key, it->second, field);
+    kv.erase(it);
+  });
+  if (!kv.empty()) throw std::invalid_argument("parameter text: unknown key " + kv.begin()->first);
+  return p;
 }
 
 std::string params_hash(const SimulationParams& p) {

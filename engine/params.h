@@ -69,16 +69,38 @@ struct SceneParams {
   double settle_max_time = 3.0;   // ... or fails after this much simulated time [s]
 };
 
+struct SegregationParams {
+  double slice_width = 0.005;   // axial slice width [m]
+  int rings = 6;                // concentric rings of equal width R / rings
+  int min_species_count = 10;   // a slice with fewer particles of either species reads q = 0
+};
+
+struct FrontParams {
+  double threshold = 0.1;              // q above which a slice belongs to the wave
+  double penetration_fraction = 0.05;  // large share of particle volume that counts as penetrated
+};
+
+struct ObservationSettings {
+  double sample_interval = 0.5;  // simulated time between recorded samples [s]
+  SegregationParams segregation;
+  FrontParams front;
+};
+
 struct SimulationParams {
   DrumParams drum;
   ContactParams contact;
   NumericsParams numerics;
   SceneParams scene;
+  ObservationSettings observe;
 };
 
 // Canonical "key = value" text (sorted keys, 17 significant digits): identical for equal
 // parameters however they were written. `threads` is excluded: it never changes results.
 std::string canonical_text(const SimulationParams& p);
+// Inverse of canonical_text: parses its "key = value" lines back into parameters, bit for bit
+// (17 significant digits round-trip every double). Throws std::invalid_argument on a missing,
+// unknown or malformed key.
+SimulationParams params_from_canonical_text(const std::string& text);
 // 64-bit FNV-1a of canonical_text, as 16 hex digits.
 std::string params_hash(const SimulationParams& p);
 

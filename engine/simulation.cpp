@@ -89,6 +89,18 @@ void validate(const SimulationParams& p) {
           "must be > 0");
   require(finite_pos(p.scene.settle_max_time), "scene.settle_max_time", p.scene.settle_max_time,
           "must be > 0 [s]");
+  const ObservationSettings& o = p.observe;
+  require(finite_pos(o.sample_interval), "observe.sample_interval", o.sample_interval, "must be > 0 [s]");
+  require(finite_pos(o.segregation.slice_width) && o.segregation.slice_width <= p.drum.length,
+          "observe.segregation.slice_width", o.segregation.slice_width, "must be in (0, drum.length] [m]");
+  require(o.segregation.rings >= 1 && o.segregation.rings <= 1000, "observe.segregation.rings", o.segregation.rings,
+          "must be in [1, 1000]");
+  require(o.segregation.min_species_count >= 1, "observe.segregation.min_species_count",
+          o.segregation.min_species_count, "must be >= 1");
+  require(o.front.threshold > 0.0 && o.front.threshold < 1.0, "observe.front.threshold", o.front.threshold,
+          "must be in (0, 1)");
+  require(o.front.penetration_fraction > 0.0 && o.front.penetration_fraction < 1.0,
+          "observe.front.penetration_fraction", o.front.penetration_fraction, "must be in (0, 1)");
 }
 
 DerivedConstants derive_constants(const SimulationParams& p, const bool present[kNumSpecies]) {

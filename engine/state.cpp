@@ -35,6 +35,12 @@ uint64_t state_hash(const SimulationState& s) {
   h = mix_value(h, s.time);
   h = mix_value(h, s.drum_angle);
   h = mix_value(h, s.rng_state);
+  const ObservationLog& o = s.observations;
+  h = mix(h, o.step);
+  for (const auto* column : {&o.time, &o.kinetic_energy, &o.max_overlap, &o.contacts_per_particle,
+                             &o.wall_contacts_per_particle, &o.angle_of_repose, &o.q_mean, &o.front, &o.penetration,
+                             &o.slice_z, &o.q})
+    h = mix(h, *column);
   return h;
 }
 

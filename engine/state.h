@@ -21,6 +21,27 @@ using Vec3 = Eigen::Vector3d;
 // Wall surfaces that carry a tangential-spring history per particle.
 enum WallSurface : int { kMantle = 0, kCapLow = 1, kCapHigh = 2, kNumWallSurfaces = 3 };
 
+// The observations a run records as it goes (engine/observations.h): columns of equal
+// length, one entry per sample, in time order. Part of the state, so a checkpoint carries
+// them and a resumed run continues the same record.
+struct ObservationLog {
+  std::vector<int64_t> step;
+  std::vector<double> time;                        // [s]
+  std::vector<double> kinetic_energy;              // mean per particle, translation + rotation [J]
+  std::vector<double> max_overlap;                 // largest overlap / smaller diameter, last step
+  std::vector<double> contacts_per_particle;       // particle-particle, each counted for both
+  std::vector<double> wall_contacts_per_particle;
+  std::vector<double> angle_of_repose;             // [degrees], NaN when undefined
+  std::vector<double> q_mean;                      // q averaged over all slices
+  std::vector<double> front;                       // wave front z_f [m], NaN when none
+  std::vector<double> penetration;                 // furthest z < 0 reached by large particles [m]
+  std::vector<double> slice_z;                     // slice centres [m], fixed for the run
+  std::vector<double> q;                           // samples x slices, row-major
+
+  std::size_t samples() const { return time.size(); }
+  std::size_t slices() const { return slice_z.size(); }
+};
+
 struct SimulationState {
   SimulationParams params;
 
@@ -46,6 +67,8 @@ struct SimulationState {
   double time = 0.0;         // step * dt [s]
   double drum_angle = 0.0;   // omega * time [rad]
   uint64_t rng_state = 0;    // state of the scene builder's generator after placement
+
+  ObservationLog observations;
 
   std::size_t size() const { return id.size(); }
 };

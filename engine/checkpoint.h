@@ -1,0 +1,67 @@
+// Checkpoints: a SimulationState written to HDF5, nothing more, nothing less, so that a
+// resumed run is bit-identical to one that never stopped. Layout in docs/file-formats.md.
+// hdf5.h stays inside checkpoint.cpp.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "state.h"
+
+namespace segwave {
+
+inline constexpr int kCheckpointFormatVersion = 1;
+
+// A file that is not a readable, intact segwave checkpoint: missing, truncated, not HDF5,
+// a checksum mismatch, a missing dataset. The message names the file and what is wrong.
+class CheckpointError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// An intact checkpoint that belongs to another run (parameter hash differs) or was written
+// in another format version. Never silently used.
+class CheckpointMismatch : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Writes `state` to `path` atomically: a temporary file in the same directory, flushed and
+// fsynced, renamed into place, then the directory fsynced. A crash at any moment leaves
+// either the old file or the complete new one. Throws CheckpointError on I/O failure.
+void write_checkpoint(const std::filesystem::path& path, const SimulationState& state);
+
+// Reads and verifies (format version, checksum over the restart data). If
+// `expected_params_hash` is given, a checkpoint of other parameters throws CheckpointMismatch.
+SimulationState read_checkpoint(const std::filesystem::path& path,
+                                const std::optional<std::string>& expected_params_hash = std::nullopt);
+
+// The checkpoints of one run directory: files named checkpoint-<step, 12 digits>.h5.
+class CheckpointStore {
+ public:
+  explicit CheckpointStore(std::filesystem::path dir, int keep = 3);
+
+  // Writes checkpoint-<step>.h5 for the state, then deletes all but the newest `keep`.
+  std::filesystem::path write(const SimulationState& state);
+
+  // The newest checkpoint that reads and verifies; damaged newer ones are reported in
+  // `warnings` (name and reason) and skipped; a mismatching one (another run) throws
+  // CheckpointMismatch. nullopt when none is usable.
+  std::optional<SimulationState> load_newest(const std::string& expected_params_hash,
+                                             std::vector<std::string>& warnings) const;
+
+  // Existing checkpoint files, oldest first (leftover temporary files are not listed).
+  std::vector<std::filesystem::path> list() const;
+
+  const std::filesystem::path& dir() const { return dir_; }
+
+ private:
+  std::filesystem::path dir_;
+  int keep_;
+};
+
+}  // namespace segwave
