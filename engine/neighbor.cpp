@@ -8,8 +8,12 @@ namespace segwave {
 int CellGrid::cell_of(const Eigen::Vector3d& x) const {
   int idx[3];
   for (int a = 0; a < 3; ++a) {
-    int k = static_cast<int>(std::floor((x[a] - origin[a]) / cell));
-    idx[a] = std::clamp(k, 0, dims[a] - 1);
+    // Clamp as a double first: a NaN or huge coordinate (a blown-up particle, caught after
+    // the step) must not reach the integer cast, whose result would be undefined.
+    double k = std::floor((x[a] - origin[a]) / cell);
+    if (!(k >= 0.0)) k = 0.0;
+    if (k > dims[a] - 1) k = dims[a] - 1;
+    idx[a] = static_cast<int>(k);
   }
   return (idx[2] * dims[1] + idx[1]) * dims[0] + idx[0];
 }
