@@ -6,6 +6,7 @@ add_executable(segwave_verification_tests
   test_conservation.cpp
   test_stability.cpp
   test_blowup_guards.cpp
+  test_wall_history.cpp
 )
 target_link_libraries(segwave_verification_tests PRIVATE segwave_engine GTest::gtest_main)
 gtest_discover_tests(segwave_verification_tests DISCOVERY_TIMEOUT 60)
