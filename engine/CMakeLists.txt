@@ -5,6 +5,7 @@ add_library(segwave_engine
   simulation.cpp
   scene.cpp
   lammps_data.cpp
+  observables.cpp
   version.cpp
 )
 target_include_directories(segwave_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${SEGWAVE_GENERATED})

@@ -1,4 +1,5 @@
 add_executable(segwave_unit_tests
+  test_observables.cpp
   test_params.cpp
 )
 target_link_libraries(segwave_unit_tests PRIVATE segwave_engine segwave_study GTest::gtest_main)
