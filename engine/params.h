@@ -46,7 +46,7 @@ struct NumericsParams {
   double steps_per_contact = 20.0;  // used when dt == 0
   double stiffness_scale = 1.0;     // multiplies k_n (and so k_s)
   Integrator integrator = Integrator::velocity_verlet;
-  double skin = 0.0;                // Verlet skin [m]; 0 = 0.25 * smallest diameter
+  double skin = 0.0;                // Verlet skin [m]; 0 = 0.1 * smallest diameter (measured fastest)
   bool allow_unstable_dt = false;   // run even if dt exceeds a stability limit (warns)
   double blowup_overlap_fraction = 0.25;  // overlap / smaller radius that stops a run
   int threads = 0;                  // OpenMP threads; 0 = OpenMP default

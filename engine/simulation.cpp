@@ -24,6 +24,10 @@ const char* kPairName[3] = {"small-small", "small-large", "large-large"};
 // whichever thread does it, so results do not depend on the schedule.
 constexpr int kChunk = 256;
 
+// Longest neighbour row the pair pass handles (a row holds partners with a larger index within
+// r_i + r_j + skin: at most a few dozen in any packing of two sizes); checked at list builds.
+constexpr int kMaxRow = 256;
+
 std::string fmt(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.6g", v);
@@ -65,7 +69,7 @@ void validate(const SimulationParams& p) {
   require(finite_pos(p.numerics.stiffness_scale), "numerics.stiffness_scale", p.numerics.stiffness_scale,
           "must be > 0");
   require(std::isfinite(p.numerics.skin) && p.numerics.skin >= 0.0, "numerics.skin", p.numerics.skin,
-          "must be >= 0 [m] (0 = 0.25 * smallest diameter)");
+          "must be >= 0 [m] (0 = 0.1 * smallest diameter)");
   require(p.numerics.blowup_overlap_fraction > 0.0 && p.numerics.blowup_overlap_fraction <= 1.0,
           "numerics.blowup_overlap_fraction", p.numerics.blowup_overlap_fraction, "must be in (0, 1]");
   require(p.numerics.threads >= 0 && p.numerics.threads <= 1024, "numerics.threads", p.numerics.threads,
@@ -142,7 +146,7 @@ DerivedConstants derive_constants(const SimulationParams& p, const bool present[
     if (!std::isfinite(t_min)) t_min = c.contact_time_pp[0];
     c.dt = t_min / p.numerics.steps_per_contact;
   }
-  c.skin = p.numerics.skin > 0.0 ? p.numerics.skin : 0.25 * d_min;
+  c.skin = p.numerics.skin > 0.0 ? p.numerics.skin : 0.1 * d_min;
   return c;
 }
 
@@ -216,9 +220,11 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
     warnings_.push_back("warning: " + msg + " (running anyway: numerics.allow_unstable_dt)");
   }
 
-  slot_force_.clear();
-  row_force_.assign(n, Vec3::Zero());
-  row_cross_.assign(n, Vec3::Zero());
+  for (std::size_t i = 0; i < n; ++i)
+    if (state_.radius[i] != c_.radius[state_.species[i]])
+      throw std::invalid_argument("SimulationState: particle id " + std::to_string(state_.id[i]) + " has radius " +
+                                  fmt(state_.radius[i]) + " m, but its species' diameter gives " +
+                                  fmt(c_.radius[state_.species[i]]) + " m");
   for (auto& w : state_.wall_spring)
     if (w.size() != n) w.assign(n, Vec3::Zero());
   wall_mask_.assign(n, 0);
@@ -270,9 +276,15 @@ void Simulation::rebuild_neighbors(bool resort) {
     ++state_.neighbor_builds;
   }
   build_neighbor_list(grid, state_.reference_position, state_.radius, c_.skin, thread_count(state_.params), list_);
-  slot_force_.resize(list_.slots());
-  slot_cross_.resize(list_.slots());
+  slot_force_.assign(list_.slots(), Vec3::Zero());
+  slot_cross_.assign(list_.slots(), Vec3::Zero());
   slot_active_.assign(list_.slots(), 0);
+  for (std::size_t i = 0; i + 1 < list_.row_start.size(); ++i)
+    if (list_.row_start[i + 1] - list_.row_start[i] > kMaxRow)
+      throw BlowUpError("neighbour list: particle id " + std::to_string(state_.id[i]) + " has " +
+                        std::to_string(list_.row_start[i + 1] - list_.row_start[i]) +
+                        " neighbours within the skin, more than any physical packing allows (" +
+                        std::to_string(kMaxRow) + ")");
   max_disp_sq_ = 0.0;
 }
 
@@ -311,62 +323,117 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   const Vec3* w = s.omega.data();
   const double* rad = s.radius.data();
   const uint8_t* sp = s.species.data();
+  Vec3* fw = s.force.data();   // pass 1 leaves the row sums here, pass 2 the totals
+  Vec3* tw = s.torque.data();  // pass 1: sum of n x F_t of the row; pass 2: the torque
   const int32_t* row_start = list_.row_start.data();
   const int32_t* partner = list_.partner.data();
   Vec3* slot_f = slot_force_.data();
   Vec3* slot_c = slot_cross_.data();
   uint8_t* active = slot_active_.data();
 
-  double inv_min_radius[3];
+  // Per pair kind (species a + b): contact distance and 1 / smaller radius. Every particle has
+  // its species' radius (checked in the constructor), so tables replace per-particle loads.
+  double contact_distance[3], inv_min_radius[3];
   for (int a = 0; a < kNumSpecies; ++a)
-    for (int b = a; b < kNumSpecies; ++b) inv_min_radius[a + b] = 1.0 / std::min(c_.radius[a], c_.radius[b]);
+    for (int b = a; b < kNumSpecies; ++b) {
+      contact_distance[a + b] = c_.radius[a] + c_.radius[b];
+      inv_min_radius[a + b] = 1.0 / std::min(c_.radius[a], c_.radius[b]);
+    }
   int64_t pair_contacts = 0, wall_contacts = 0;
   double max_ratio = 0.0;
-  int bad = 0;
+  double nonfinite_probe = 0.0;  // 0, or NaN once any value is not finite (order-independent)
 
-  // Pass 1: every listed pair once; the row particle keeps its own running sum.
+  // Pass 1: every listed pair once; the row particle keeps its own running sum. Written on
+  // plain doubles (a Vec3 is three contiguous doubles) with all constants in locals, so the
+  // compiler keeps them in registers across the slot stores.
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  const double* X = x->data();
+  const double* V = v->data();
+  const double* W = w->data();
+  double* SF = slot_f->data();
+  double* SC = slot_c->data();
+  double gamma_n[3], gamma_s[3];
+  for (int k = 0; k < 3; ++k) {
+    gamma_n[k] = c_.gamma_n_pp[k];
+    gamma_s[k] = c_.gamma_s_pp[k];
+  }
+  const double radius_of[kNumSpecies] = {c_.radius[0], c_.radius[1]};
 #pragma omp parallel for schedule(dynamic, kChunk) num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
   for (int i = 0; i < n; ++i) {
-    const Vec3 xi = x[i], vi = v[i], wi = w[i];
-    const double ri = rad[i];
+    const double xi0 = X[3 * i], xi1 = X[3 * i + 1], xi2 = X[3 * i + 2];
+    const double vi0 = V[3 * i], vi1 = V[3 * i + 1], vi2 = V[3 * i + 2];
+    const double wi0 = W[3 * i], wi1 = W[3 * i + 1], wi2 = W[3 * i + 2];
     const int si = sp[i];
-    Vec3 f_sum = Vec3::Zero(), c_sum = Vec3::Zero();
-    for (int slot = row_start[i]; slot < row_start[i + 1]; ++slot) {
+    const double ri = radius_of[si];
+    double fs0 = 0, fs1 = 0, fs2 = 0, cs0 = 0, cs1 = 0, cs2 = 0;
+    // (a) Branch-free distance test of the whole row, compacting the touching slots: the
+    // outcome is unpredictable, and a mispredicted branch would serialise the long contact
+    // arithmetic below.
+    int touching[kMaxRow];
+    int n_touching = 0;
+    const int row_begin = row_start[i], row_end = row_start[i + 1];
+    for (int slot = row_begin; slot < row_end; ++slot) {
       const int j = partner[slot];
-      const Vec3 d = xi - x[j];
-      const double dist_sq = d.squaredNorm();
-      const double rj = rad[j];
-      const double r_sum = ri + rj;
-      if (dist_sq >= r_sum * r_sum) {
-        active[slot] = 0;
-        continue;
-      }
-      const double dist = std::sqrt(dist_sq);
-      const Vec3 normal = d * (1.0 / dist);  // from j to i
-      const double overlap = r_sum - dist;
+      const double d0 = xi0 - X[3 * j], d1 = xi1 - X[3 * j + 1], d2 = xi2 - X[3 * j + 2];
+      const double dist_sq = (d0 * d0 + d1 * d1) + d2 * d2;
+      const double r_sum = contact_distance[si + sp[j]];
+      const bool hit = dist_sq < r_sum * r_sum;
+      active[slot] = hit;
+      touching[n_touching] = slot;
+      n_touching += hit;
+    }
+    // (b) The contacts, without data-dependent branches.
+    for (int k = 0; k < n_touching; ++k) {
+      const int slot = touching[k];
+      const int j = partner[slot];
       const int kind = si + sp[j];
-      // Relative velocity of i with respect to j at the contact point.
-      const Vec3 rel_v = vi - v[j] - (ri * wi + rj * w[j]).cross(normal);
-      const double normal_speed = rel_v.dot(normal);
-      double f_n = k_n * overlap - c_.gamma_n_pp[kind] * normal_speed;
-      if (clip && f_n < 0.0) f_n = 0.0;
-      const Vec3 slip = rel_v - normal_speed * normal;
-      Vec3 f_t = -c_.gamma_s_pp[kind] * slip;  // viscous, capped by Coulomb
+      const double d0 = xi0 - X[3 * j], d1 = xi1 - X[3 * j + 1], d2 = xi2 - X[3 * j + 2];
+      const double dist_sq = (d0 * d0 + d1 * d1) + d2 * d2;
+      const double r_sum = contact_distance[kind];
+      const double rj = radius_of[sp[j]];
+      const double dist = std::sqrt(dist_sq);
+      const double inv_dist = 1.0 / dist;
+      const double n0 = d0 * inv_dist, n1 = d1 * inv_dist, n2 = d2 * inv_dist;  // from j to i
+      const double overlap = r_sum - dist;
+      // Relative velocity of i with respect to j at the contact point:
+      // u = v_i - v_j - (r_i w_i + r_j w_j) x n.
+      const double a0 = ri * wi0 + rj * W[3 * j], a1 = ri * wi1 + rj * W[3 * j + 1],
+                   a2 = ri * wi2 + rj * W[3 * j + 2];
+      const double u0 = (vi0 - V[3 * j]) - (a1 * n2 - a2 * n1);
+      const double u1 = (vi1 - V[3 * j + 1]) - (a2 * n0 - a0 * n2);
+      const double u2 = (vi2 - V[3 * j + 2]) - (a0 * n1 - a1 * n0);
+      const double normal_speed = (u0 * n0 + u1 * n1) + u2 * n2;
+      const double f_spring_dashpot = k_n * overlap - gamma_n[kind] * normal_speed;
+      const double f_n = (clip && f_spring_dashpot < 0.0) ? 0.0 : f_spring_dashpot;
+      // Viscous tangential force on the slip, capped by Coulomb (scale 1 exactly when below).
+      const double g_s = gamma_s[kind];
+      const double t0 = -(g_s * (u0 - normal_speed * n0));
+      const double t1 = -(g_s * (u1 - normal_speed * n1));
+      const double t2 = -(g_s * (u2 - normal_speed * n2));
       const double cap = mu_pp * std::abs(f_n);
-      const double f_t_sq = f_t.squaredNorm();
-      if (f_t_sq > cap * cap) f_t *= cap / std::sqrt(f_t_sq);
-      const Vec3 f = f_n * normal + f_t;
-      const Vec3 cross = normal.cross(f_t);
-      slot_f[slot] = f;
-      slot_c[slot] = cross;
-      active[slot] = 1;
-      f_sum += f;
-      c_sum += cross;
-      ++pair_contacts;
+      const double t_sq = (t0 * t0 + t1 * t1) + t2 * t2;
+      const double sliding_scale = cap / std::sqrt(t_sq);  // inf or NaN when t_sq = 0: not selected
+      const double scale = t_sq > cap * cap ? sliding_scale : 1.0;
+      const double ft0 = t0 * scale, ft1 = t1 * scale, ft2 = t2 * scale;
+      const double f0 = f_n * n0 + ft0, f1 = f_n * n1 + ft1, f2 = f_n * n2 + ft2;
+      const double c0 = n1 * ft2 - n2 * ft1, c1 = n2 * ft0 - n0 * ft2, c2 = n0 * ft1 - n1 * ft0;  // n x F_t
+      SF[3 * slot] = f0;
+      SF[3 * slot + 1] = f1;
+      SF[3 * slot + 2] = f2;
+      SC[3 * slot] = c0;
+      SC[3 * slot + 1] = c1;
+      SC[3 * slot + 2] = c2;
+      fs0 += f0;
+      fs1 += f1;
+      fs2 += f2;
+      cs0 += c0;
+      cs1 += c1;
+      cs2 += c2;
       max_ratio = std::max(max_ratio, overlap * inv_min_radius[kind]);
     }
-    row_force_[i] = f_sum;
-    row_cross_[i] = c_sum;
+    pair_contacts += n_touching;
+    fw[i] = Vec3(fs0, fs1, fs2);
+    tw[i] = Vec3(cs0, cs1, cs2);
   }
 
   // Pass 2: gather partner contributions, add walls and gravity, update the particle.
@@ -376,23 +443,29 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   Vec3* xw = s.position.data();
   Vec3* vw = s.velocity.data();
   Vec3* ww = s.omega.data();
-  Vec3* fw = s.force.data();
-  Vec3* tw = s.torque.data();
   const Vec3* xref = s.reference_position.data();
   uint8_t* wall_mask = wall_mask_.data();
   const bool divider = divider_;
   double max_disp_sq = 0.0;
 #pragma omp parallel for schedule(dynamic, kChunk) num_threads(nt) reduction(+ : wall_contacts) \
-    reduction(max : max_ratio, max_disp_sq) reduction(| : bad)
+    reduction(max : max_ratio, max_disp_sq) reduction(+ : nonfinite_probe)
   for (int i = 0; i < n; ++i) {
-    Vec3 f = row_force_[i];
-    Vec3 c = row_cross_[i];
+    // Partner contributions, branch-free: an inactive slot holds a stale (finite) value from
+    // an earlier contact, or zero, and is weighted by 0.
+    double f0 = fw[i].x(), f1 = fw[i].y(), f2 = fw[i].z();
+    double c0 = tw[i].x(), c1 = tw[i].y(), c2 = tw[i].z();
     for (int k = rev_start[i]; k < rev_start[i + 1]; ++k) {
       const int slot = rev_slot[k];
-      if (!active[slot]) continue;
-      f -= slot_f[slot];
-      c += slot_c[slot];
+      const double weight = active[slot];
+      f0 -= weight * SF[3 * slot];
+      f1 -= weight * SF[3 * slot + 1];
+      f2 -= weight * SF[3 * slot + 2];
+      c0 += weight * SC[3 * slot];
+      c1 += weight * SC[3 * slot + 1];
+      c2 += weight * SC[3 * slot + 2];
     }
+    Vec3 f(f0, f1, f2);
+    Vec3 c(c0, c1, c2);
     const Vec3 xi = x[i], vi = v[i], wi = w[i];
     const double ri = rad[i];
     const int si = sp[i];
@@ -487,16 +560,19 @@ void Simulation::compute_forces(double wall_omega, Update update) {
         max_disp_sq = std::max(max_disp_sq, (xw[i] - xref[i]).squaredNorm());
       }
     }
-    // A non-finite position or velocity makes the next force non-finite, so checking the
-    // force, torque and updated velocities catches every blow-up within a step.
-    if (!std::isfinite(f.sum() + t.sum() + vw[i].sum() + ww[i].sum())) bad = 1;
+    // A non-finite force or torque makes the updated velocities non-finite, and a non-finite
+    // position the next force, so this catches every blow-up within a step. x * 0 is 0 for
+    // finite x and NaN otherwise: the probe sums to exactly 0 unless something is not finite.
+    const Vec3& probe_a = update == Update::none ? f : vw[i];
+    const Vec3& probe_b = update == Update::none ? t : ww[i];
+    nonfinite_probe += (((probe_a.x() + probe_a.y()) + (probe_a.z() + probe_b.x())) + (probe_b.y() + probe_b.z())) * 0.0;
   }
   if (update == Update::kick_drift) max_disp_sq_ = max_disp_sq;
   stats_.pair_contacts = pair_contacts;
   stats_.wall_contacts = wall_contacts;
   stats_.max_overlap_ratio = max_ratio;
   max_ratio_ = max_ratio;
-  bad_value_ = bad != 0;
+  bad_value_ = !(nonfinite_probe == 0.0);
 }
 
 void Simulation::step(bool omega_on) {

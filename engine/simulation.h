@@ -98,9 +98,9 @@ class Simulation {
   NeighborList list_;
   StepStats stats_;
   std::vector<std::string> warnings_;
-  // Per-slot scratch of the pair pass (force on the row particle, n x F_t) and per-particle
-  // row sums. Never part of the state: recomputed every step.
-  std::vector<Vec3> slot_force_, slot_cross_, row_force_, row_cross_;
+  // Per-slot scratch of the pair pass (force on the row particle, n x F_t). Never part of the
+  // state: recomputed every step.
+  std::vector<Vec3> slot_force_, slot_cross_;
   std::vector<uint8_t> slot_active_;
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;

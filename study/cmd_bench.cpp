@@ -29,7 +29,7 @@ int cmd_bench(const std::vector<std::string>& args) {
       ("warmup", po::value(&warmup)->default_value(warmup), "rotating steps before timing")
       ("threads", po::value(&threads)->default_value(threads), "OpenMP threads (0 = default)")
       ("dt", po::value(&dt)->default_value(dt), "time step [s] (0 = t_c,min / 20)")
-      ("skin", po::value(&skin)->default_value(skin), "Verlet skin [m] (0 = 0.25 * smallest diameter)")
+      ("skin", po::value(&skin)->default_value(skin), "Verlet skin [m] (0 = 0.1 * smallest diameter)")
       ("omega", po::value(&omega)->default_value(omega), "drum rotation rate [rad/s]")
       ("preset", po::value(&preset)->default_value(preset), "scene: paper | demo")
       ("initial", po::value(&initial), "start from this LAMMPS data file (atom_style sphere) instead of settling")
