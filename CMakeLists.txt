@@ -15,6 +15,9 @@ add_compile_options(-Wall -Wextra -ffp-contract=off -fno-fast-math -fno-math-err
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
+# FindHDF5 probes the C wrapper compiler (h5cc) with a C test program: it needs C enabled.
+enable_language(C)
+find_package(HDF5 1.10 REQUIRED COMPONENTS C)
 
 # Version header regenerated at every build, so the recorded git commit is never stale.
 set(SEGWAVE_GENERATED ${CMAKE_BINARY_DIR}/generated)

@@ -1,0 +1,809 @@
+// Checkpoint files: SimulationState <-> HDF5. The layout (docs/file-formats.md) is written
+// down once, in visit_layout(); the writer and the reader walk the same list, and both feed
+// the checksum in that order, so the two cannot drift apart.
+#include "checkpoint.h"
+
+#include <hdf5.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <type_traits>
+#include <utility>
+
+#include "hash.h"
+#include "params.h"
+#include "version.h"
+
+namespace segwave {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 must be three packed doubles");
+
+constexpr const char* kAbortHookVariable = "SEGWAVE_TEST_ABORT_DURING_CHECKPOINT";
+
+// ---------------------------------------------------------------- HDF5 plumbing
+
+// Turns HDF5's automatic error printing off; our messages say what went wrong instead.
+// Off for the whole process from the first use on, not only around our calls: after a
+// failed read of a damaged file, HDF5 1.10 meets an error again while it shuts down at
+// exit, and with printing on it then loops and prints "infinite loop closing library".
+// A handler someone else installed later is restored after each of our calls.
+class QuietHdf5 {
+ public:
+  QuietHdf5() {
+    static const bool silenced = H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr) >= 0;
+    (void)silenced;
+    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+  ~QuietHdf5() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
+  QuietHdf5(const QuietHdf5&) = delete;
+  QuietHdf5& operator=(const QuietHdf5&) = delete;
+
+ private:
+  H5E_auto2_t func_ = nullptr;
+  void* data_ = nullptr;
+};
+
+// An HDF5 identifier closed by its own close function.
+class Handle {
+ public:
+  Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  Handle(Handle&& o) noexcept : id_(std::exchange(o.id_, -1)), close_(o.close_) {}
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  ~Handle() {
+    if (id_ >= 0) close_(id_);
+  }
+  hid_t get() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+  herr_t close() { return id_ >= 0 ? close_(std::exchange(id_, -1)) : 0; }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+herr_t innermost_error(unsigned n, const H5E_error2_t* err, void* out) {
+  if (n == 0 && err->desc != nullptr) *static_cast<std::string*>(out) = err->desc;
+  return 0;
+}
+
+// The most specific message on HDF5's error stack (then clears it), e.g. "truncated file: ...".
+std::string hdf5_detail() {
+  std::string d;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost_error, &d);
+  H5Eclear2(H5E_DEFAULT);
+  return d.empty() ? std::string() : " (" + d + ")";
+}
+
+std::string prefix(const fs::path& path) { return "checkpoint " + path.string() + ": "; }
+
+// File type, memory type and class of the element types a checkpoint holds.
+template <typename T>
+struct Type;
+template <>
+struct Type<double> {
+  static hid_t file() { return H5T_IEEE_F64LE; }
+  static hid_t mem() { return H5T_NATIVE_DOUBLE; }
+  static constexpr H5T_class_t cls = H5T_FLOAT;
+  static constexpr const char* name = "float64";
+};
+template <>
+struct Type<int32_t> {
+  static hid_t file() { return H5T_STD_I32LE; }
+  static hid_t mem() { return H5T_NATIVE_INT32; }
+  static constexpr H5T_class_t cls = H5T_INTEGER;
+  static constexpr const char* name = "int32";
+};
+template <>
+struct Type<int64_t> {
+  static hid_t file() { return H5T_STD_I64LE; }
+  static hid_t mem() { return H5T_NATIVE_INT64; }
+  static constexpr H5T_class_t cls = H5T_INTEGER;
+  static constexpr const char* name = "int64";
+};
+template <>
+struct Type<uint64_t> {
+  static hid_t file() { return H5T_STD_U64LE; }
+  static hid_t mem() { return H5T_NATIVE_UINT64; }
+  static constexpr H5T_class_t cls = H5T_INTEGER;
+  static constexpr const char* name = "uint64";
+};
+template <>
+struct Type<uint8_t> {
+  static hid_t file() { return H5T_STD_U8LE; }
+  static hid_t mem() { return H5T_NATIVE_UINT8; }
+  static constexpr H5T_class_t cls = H5T_INTEGER;
+  static constexpr const char* name = "uint8";
+};
+
+// Checksum of the restart data: for each item in layout order, its dimensions (uint64 each;
+// a string's byte length; nothing for a scalar), then its bytes.
+class Checksum {
+ public:
+  void add(const std::vector<hsize_t>& dims, const void* data, std::size_t bytes) {
+    for (hsize_t d : dims) {
+      const uint64_t d64 = d;
+      h_ = fnv1a(&d64, sizeof d64, h_);
+    }
+    if (bytes > 0) h_ = fnv1a(data, bytes, h_);
+  }
+  uint64_t value() const { return h_; }
+
+ private:
+  uint64_t h_ = kFnvOffset;
+};
+
+// What the file holds besides SimulationState itself.
+struct Header {
+  int32_t format_version = kCheckpointFormatVersion;
+  std::string params_hash, engine_version, git_commit, build_flags;
+  std::string params_text;
+  int64_t element_step[5] = {};  // H5MD step/time next to each /particles/all/*/value
+  double element_time[5] = {};
+  std::size_t q_rows = 0, q_cols = 0;
+};
+
+// The one list of what a checkpoint holds, in checksum order (docs/file-formats.md).
+template <typename V, typename S, typename H>
+void visit_layout(V& v, S& s, H& h) {
+  v.attribute("/segwave", "format_version", h.format_version);
+  v.attribute("/segwave", "params_hash", h.params_hash);
+  v.attribute("/segwave", "engine_version", h.engine_version);
+  v.attribute("/segwave", "git_commit", h.git_commit);
+  v.attribute("/segwave", "build_flags", h.build_flags);
+  v.text("/segwave/params", h.params_text);
+  v.scalar("/segwave/step", s.step, nullptr);
+  v.scalar("/segwave/time", s.time, "s");
+  v.scalar("/segwave/drum_angle", s.drum_angle, "rad");
+  v.scalar("/segwave/neighbor_builds", s.neighbor_builds, nullptr);
+  v.scalar("/segwave/rng_state", s.rng_state, nullptr);
+
+  v.column("/particles/all/id/value", s.id, nullptr);
+  v.column("/particles/all/species/value", s.species, nullptr);
+  v.column("/particles/all/radius/value", s.radius, "m");
+  v.vectors("/particles/all/position/value", s.position, "m");
+  v.vectors("/particles/all/velocity/value", s.velocity, "m s-1");
+  const char* elements[5] = {"id", "species", "radius", "position", "velocity"};
+  for (int e = 0; e < 5; ++e) {
+    const std::string group = std::string("/particles/all/") + elements[e];
+    v.scalar((group + "/step").c_str(), h.element_step[e], nullptr);
+    v.scalar((group + "/time").c_str(), h.element_time[e], "s");
+  }
+
+  v.vectors("/segwave/particles/omega", s.omega, "rad s-1");
+  v.vectors("/segwave/particles/force", s.force, "N");
+  v.vectors("/segwave/particles/torque", s.torque, "N m");
+  v.vectors("/segwave/particles/wall_spring_mantle", s.wall_spring[kMantle], "m");
+  v.vectors("/segwave/particles/wall_spring_cap_low", s.wall_spring[kCapLow], "m");
+  v.vectors("/segwave/particles/wall_spring_cap_high", s.wall_spring[kCapHigh], "m");
+  v.vectors("/segwave/particles/reference_position", s.reference_position, "m");
+
+  auto& o = s.observations;
+  v.column("/observables/step", o.step, nullptr);
+  v.column("/observables/time", o.time, "s");
+  v.column("/observables/kinetic_energy", o.kinetic_energy, "J");
+  v.column("/observables/max_overlap", o.max_overlap, nullptr);
+  v.column("/observables/contacts_per_particle", o.contacts_per_particle, nullptr);
+  v.column("/observables/wall_contacts_per_particle", o.wall_contacts_per_particle, nullptr);
+  v.column("/observables/angle_of_repose", o.angle_of_repose, "degree");
+  v.column("/observables/q_mean", o.q_mean, nullptr);
+  v.column("/observables/front", o.front, "m");
+  v.column("/observables/penetration", o.penetration, "m");
+  v.column("/observables/slice_z", o.slice_z, "m");
+  v.matrix("/observables/q", o.q, h.q_rows, h.q_cols, nullptr);
+}
+
+// Counts the items of the layout (for the test-only abort hook).
+struct Counter {
+  int items = 0;
+  template <typename... A>
+  void attribute(A&&...) { ++items; }
+  template <typename... A>
+  void text(A&&...) { ++items; }
+  template <typename... A>
+  void scalar(A&&...) { ++items; }
+  template <typename... A>
+  void column(A&&...) { ++items; }
+  template <typename... A>
+  void vectors(A&&...) { ++items; }
+  template <typename... A>
+  void matrix(A&&...) { ++items; }
+};
+
+// Empty when the per-particle arrays and observation columns have consistent lengths.
+std::string inconsistency(const SimulationState& s) {
+  const std::size_t n = s.id.size();
+  auto exact = [n](const auto& v) { return v.size() == n; };
+  auto exact_or_empty = [n](const auto& v) { return v.size() == n || v.empty(); };
+  if (!exact(s.species) || !exact(s.radius) || !exact(s.position) || !exact(s.velocity) || !exact(s.omega))
+    return "per-particle arrays differ in length (id has " + std::to_string(n) + " entries)";
+  if (!exact_or_empty(s.force) || !exact_or_empty(s.torque) || !exact_or_empty(s.reference_position))
+    return "force, torque or reference_position has neither 0 nor " + std::to_string(n) + " entries";
+  for (const auto& w : s.wall_spring)
+    if (!exact_or_empty(w)) return "a wall_spring array has neither 0 nor " + std::to_string(n) + " entries";
+  const ObservationLog& o = s.observations;
+  const std::size_t m = o.samples();
+  for (std::size_t len : {o.step.size(), o.kinetic_energy.size(), o.max_overlap.size(), o.contacts_per_particle.size(),
+                          o.wall_contacts_per_particle.size(), o.angle_of_repose.size(), o.q_mean.size(),
+                          o.front.size(), o.penetration.size()})
+    if (len != m) return "observation columns differ in length (time has " + std::to_string(m) + " samples)";
+  if (o.q.size() != m * o.slices())
+    return "observations: q has " + std::to_string(o.q.size()) + " entries, not samples x slices = " +
+           std::to_string(m) + " x " + std::to_string(o.slices());
+  return {};
+}
+
+// ---------------------------------------------------------------- writing
+
+class Writer {
+ public:
+  Writer(hid_t file, const fs::path& path, int abort_after)
+      : file_(file), path_(path), abort_after_(abort_after), lcpl_(H5Pcreate(H5P_LINK_CREATE), H5Pclose) {
+    check(lcpl_.get(), "cannot create a link property list");
+    check(H5Pset_create_intermediate_group(lcpl_.get(), 1), "cannot set up intermediate groups");
+  }
+
+  uint64_t checksum() const { return sum_.value(); }
+
+  void attribute(const char* object, const char* name, const int32_t& v) {
+    Handle obj = open_or_create_group(object);
+    write_attribute(obj.get(), name, Type<int32_t>::file(), Type<int32_t>::mem(), &v);
+    sum_.add({}, &v, sizeof v);
+    done();
+  }
+  void attribute(const char* object, const char* name, const std::string& v) {
+    Handle obj = open_or_create_group(object);
+    write_string_attribute(obj.get(), name, v);
+    sum_.add({v.size()}, v.data(), v.size());
+    done();
+  }
+  void text(const char* path, const std::string& v) {
+    Handle type = string_type(v.size());
+    Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+    Handle ds = create_dataset(path, type.get(), space.get());
+    const std::string padded = v + '\0';
+    check(H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, padded.data()), path);
+    sum_.add({v.size()}, v.data(), v.size());
+    done();
+  }
+  template <typename T>
+  void scalar(const char* path, const T& v, const char* unit) {
+    write_array<T>(path, {}, &v, unit);
+  }
+  template <typename T>
+  void column(const char* path, const std::vector<T>& v, const char* unit) {
+    write_array<T>(path, {v.size()}, v.data(), unit);
+  }
+  void vectors(const char* path, const std::vector<Vec3>& v, const char* unit) {
+    write_array<double>(path, {v.size(), 3}, v.empty() ? nullptr : v.front().data(), unit);
+  }
+  void matrix(const char* path, const std::vector<double>& v, std::size_t rows, std::size_t cols, const char* unit) {
+    write_array<double>(path, {rows, cols}, v.data(), unit);
+  }
+
+  // Outside the checksum: H5MD metadata.
+  void h5md_metadata() {
+    Handle h5md = open_or_create_group("/h5md");
+    const int32_t version[2] = {1, 1};
+    const hsize_t two = 2;
+    Handle space(H5Screate_simple(1, &two, nullptr), H5Sclose);
+    Handle attr(H5Acreate2(h5md.get(), "version", H5T_STD_I32LE, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    check(attr.get(), "cannot create /h5md version");
+    check(H5Awrite(attr.get(), H5T_NATIVE_INT32, version), "cannot write /h5md version");
+    Handle creator = open_or_create_group("/h5md/creator");
+    write_string_attribute(creator.get(), "name", "segwave");
+    write_string_attribute(creator.get(), "version", engine_version());
+    // H5MD's box: three open (non-periodic) directions.
+    Handle box = open_or_create_group("/particles/all/box");
+    const int32_t dimension = 3;
+    write_attribute(box.get(), "dimension", H5T_STD_I32LE, H5T_NATIVE_INT32, &dimension);
+    const hsize_t three = 3;
+    Handle box_space(H5Screate_simple(1, &three, nullptr), H5Sclose);
+    Handle type = string_type(4);
+    Handle boundary(H5Acreate2(box.get(), "boundary", type.get(), box_space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose);
+    check(boundary.get(), "cannot create /particles/all/box boundary");
+    const char names[] = "none\0none\0none";
+    check(H5Awrite(boundary.get(), type.get(), names), "cannot write /particles/all/box boundary");
+  }
+
+ private:
+  void check(long long status, const std::string& what) const {
+    if (status < 0) throw CheckpointError(prefix(path_) + "cannot write " + what + hdf5_detail());
+  }
+
+  // Fixed-length, NUL-terminated string type holding `length` characters.
+  Handle string_type(std::size_t length) const {
+    Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+    check(type.get(), "a string type");
+    check(H5Tset_size(type.get(), length + 1), "a string type");
+    check(H5Tset_strpad(type.get(), H5T_STR_NULLTERM), "a string type");
+    return type;
+  }
+
+  Handle open_or_create_group(const char* path) {
+    const htri_t exists = H5Lexists(file_, path, H5P_DEFAULT);
+    if (exists > 0) {
+      Handle g(H5Oopen(file_, path, H5P_DEFAULT), H5Oclose);
+      check(g.get(), path);
+      return g;
+    }
+    Handle g(H5Gcreate2(file_, path, lcpl_.get(), H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    check(g.get(), path);
+    return g;
+  }
+
+  Handle create_dataset(const char* path, hid_t type, hid_t space) {
+    Handle ds(H5Dcreate2(file_, path, type, space, lcpl_.get(), H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+    check(ds.get(), path);
+    return ds;
+  }
+
+  void write_attribute(hid_t obj, const char* name, hid_t file_type, hid_t mem_type, const void* v) {
+    Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+    Handle attr(H5Acreate2(obj, name, file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    check(attr.get(), std::string("attribute ") + name);
+    check(H5Awrite(attr.get(), mem_type, v), std::string("attribute ") + name);
+  }
+
+  void write_string_attribute(hid_t obj, const char* name, const std::string& v) {
+    Handle type = string_type(v.size());
+    const std::string padded = v + '\0';
+    write_attribute(obj, name, type.get(), type.get(), padded.data());
+  }
+
+  template <typename T>
+  void write_array(const char* path, const std::vector<hsize_t>& dims, const T* data, const char* unit) {
+    Handle space(dims.empty() ? H5Screate(H5S_SCALAR)
+                              : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+                 H5Sclose);
+    check(space.get(), path);
+    Handle ds = create_dataset(path, Type<T>::file(), space.get());
+    std::size_t count = 1;
+    for (hsize_t d : dims) count *= d;
+    if (count > 0) check(H5Dwrite(ds.get(), Type<T>::mem(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data), path);
+    if (unit != nullptr) write_string_attribute(ds.get(), "unit", unit);
+    sum_.add(dims, data, count * sizeof(T));
+    done();
+  }
+
+  // Test-only fault hook: die with the temporary file half written (flushed, so that a
+  // half-written file really lies on disk).
+  void done() {
+    if (++written_ == abort_after_) {
+      H5Fflush(file_, H5F_SCOPE_GLOBAL);
+      std::abort();
+    }
+  }
+
+  hid_t file_;
+  const fs::path& path_;
+  int abort_after_;
+  int written_ = 0;
+  Handle lcpl_;
+  Checksum sum_;
+};
+
+void fsync_path(const fs::path& path, int flags, const fs::path& report_as, const char* what) {
+  const int fd = ::open(path.c_str(), flags | O_CLOEXEC);
+  if (fd < 0)
+    throw CheckpointError(prefix(report_as) + "cannot open " + what + " " + path.string() + " to fsync: " +
+                          std::strerror(errno));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) throw CheckpointError(prefix(report_as) + "fsync of " + what + " failed: " + std::strerror(err));
+}
+
+// ---------------------------------------------------------------- reading
+
+class Reader {
+ public:
+  Reader(hid_t file, const fs::path& path) : file_(file), path_(path) {
+    hsize_t size = 0;
+    if (H5Fget_filesize(file_, &size) < 0) fail("cannot get the file size" + hdf5_detail());
+    file_size_ = size;
+  }
+
+  uint64_t checksum() const { return sum_.value(); }
+
+  [[noreturn]] void fail(const std::string& reason) const { throw CheckpointError(prefix(path_) + reason); }
+
+  void attribute(const char* object, const char* name, int32_t& v) {
+    Handle attr = open_attribute(object, name);
+    Handle type(H5Aget_type(attr.get()), H5Tclose);
+    Handle space(H5Aget_space(attr.get()), H5Sclose);
+    if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != sizeof(int32_t) ||
+        H5Sget_simple_extent_type(space.get()) != H5S_SCALAR)
+      fail(std::string("attribute ") + object + " " + name + " is not a scalar int32");
+    if (H5Aread(attr.get(), H5T_NATIVE_INT32, &v) < 0)
+      fail(std::string("cannot read attribute ") + object + " " + name + hdf5_detail());
+    sum_.add({}, &v, sizeof v);
+  }
+  void attribute(const char* object, const char* name, uint64_t& v) {
+    Handle attr = open_attribute(object, name);
+    Handle type(H5Aget_type(attr.get()), H5Tclose);
+    if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != sizeof(uint64_t))
+      fail(std::string("attribute ") + object + " " + name + " is not a uint64");
+    if (H5Aread(attr.get(), H5T_NATIVE_UINT64, &v) < 0)
+      fail(std::string("cannot read attribute ") + object + " " + name + hdf5_detail());
+  }
+  void attribute(const char* object, const char* name, std::string& v) {
+    Handle attr = open_attribute(object, name);
+    Handle type(H5Aget_type(attr.get()), H5Tclose);
+    const std::string what = std::string("attribute ") + object + " " + name;
+    const std::size_t size = fixed_string_size(type.get(), what);
+    std::string buf(size, '\0');
+    if (H5Aread(attr.get(), type.get(), buf.data()) < 0) fail("cannot read " + what + hdf5_detail());
+    v = buf.c_str();
+    sum_.add({v.size()}, v.data(), v.size());
+  }
+  void text(const char* path, std::string& v) {
+    Handle ds = open_dataset(path);
+    Handle type(H5Dget_type(ds.get()), H5Tclose);
+    Handle space(H5Dget_space(ds.get()), H5Sclose);
+    const std::size_t size = fixed_string_size(type.get(), path);
+    if (H5Sget_simple_extent_type(space.get()) != H5S_SCALAR) fail(std::string(path) + " is not a scalar string");
+    if (size > file_size_) fail(std::string(path) + " is larger than the file");
+    std::string buf(size, '\0');
+    if (H5Dread(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
+      fail(std::string("cannot read ") + path + hdf5_detail());
+    v = buf.c_str();
+    sum_.add({v.size()}, v.data(), v.size());
+  }
+  template <typename T>
+  void scalar(const char* path, T& v, const char*) {
+    read_array<T>(path, 0, &v, [](const std::vector<hsize_t>&) { return true; }, "a scalar");
+  }
+  template <typename T>
+  void column(const char* path, std::vector<T>& v, const char*) {
+    read_array<T>(path, 1, &v, [&](const std::vector<hsize_t>& d) { v.resize(d[0]); return true; },
+                  "one-dimensional");
+  }
+  void vectors(const char* path, std::vector<Vec3>& v, const char*) {
+    read_array<double>(path, 2, &v,
+                       [&](const std::vector<hsize_t>& d) {
+                         if (d[1] != 3) return false;
+                         v.resize(d[0]);
+                         return true;
+                       },
+                       "N x 3");
+  }
+  void matrix(const char* path, std::vector<double>& v, std::size_t& rows, std::size_t& cols, const char*) {
+    read_array<double>(path, 2, &v,
+                       [&](const std::vector<hsize_t>& d) {
+                         rows = d[0];
+                         cols = d[1];
+                         v.resize(d[0] * d[1]);
+                         return true;
+                       },
+                       "two-dimensional");
+  }
+
+  bool exists(const std::string& path) const {
+    // H5Lexists needs every group on the way to exist: walk the path.
+    std::size_t at = 0;
+    while (at != std::string::npos) {
+      at = path.find('/', at + 1);
+      const std::string part = path.substr(0, at);
+      const htri_t e = H5Lexists(file_, part.c_str(), H5P_DEFAULT);
+      if (e < 0) fail("cannot look up " + part + hdf5_detail());
+      if (e == 0) return false;
+    }
+    return true;
+  }
+
+ private:
+  Handle open_attribute(const char* object, const char* name) const {
+    if (!exists(object)) fail(std::string("missing group ") + object);
+    Handle obj(H5Oopen(file_, object, H5P_DEFAULT), H5Oclose);
+    if (!obj.valid()) fail(std::string("cannot open ") + object + hdf5_detail());
+    const htri_t e = H5Aexists(obj.get(), name);
+    if (e < 0) fail(std::string("cannot look up attribute ") + object + " " + name + hdf5_detail());
+    if (e == 0) fail(std::string("missing attribute ") + name + " of " + object);
+    Handle attr(H5Aopen(obj.get(), name, H5P_DEFAULT), H5Aclose);
+    if (!attr.valid()) fail(std::string("cannot open attribute ") + object + " " + name + hdf5_detail());
+    return attr;
+  }
+
+  Handle open_dataset(const char* path) const {
+    if (!exists(path)) fail(std::string("missing dataset ") + path);
+    Handle ds(H5Dopen2(file_, path, H5P_DEFAULT), H5Dclose);
+    if (!ds.valid()) fail(std::string("cannot open dataset ") + path + hdf5_detail());
+    return ds;
+  }
+
+  std::size_t fixed_string_size(hid_t type, const std::string& what) const {
+    if (type < 0 || H5Tget_class(type) != H5T_STRING || H5Tis_variable_str(type) != 0)
+      fail(what + " is not a fixed-length string");
+    const std::size_t size = H5Tget_size(type);
+    if (size == 0) fail(what + " has size 0");
+    return size;
+  }
+
+  // Opens `path`, checks its element type and rank, lets `shape` check the dimensions and
+  // size the destination, then reads.
+  template <typename T, typename Dest, typename Shape>
+  void read_array(const char* path, int rank, Dest* dest, Shape&& shape, const char* shape_name) {
+    Handle ds = open_dataset(path);
+    Handle type(H5Dget_type(ds.get()), H5Tclose);
+    if (!type.valid() || H5Tget_class(type.get()) != Type<T>::cls || H5Tget_size(type.get()) != sizeof(T) ||
+        (Type<T>::cls == H5T_INTEGER && H5Tget_sign(type.get()) != H5Tget_sign(Type<T>::mem())))
+      fail(std::string(path) + " is not " + Type<T>::name);
+    Handle space(H5Dget_space(ds.get()), H5Sclose);
+    const int file_rank = H5Sget_simple_extent_ndims(space.get());
+    const bool scalar_space = H5Sget_simple_extent_type(space.get()) == H5S_SCALAR;
+    if (file_rank < 0 || (rank == 0) != scalar_space || file_rank != rank)
+      fail(std::string(path) + " has the wrong shape: expected " + shape_name);
+    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+    if (rank > 0) H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+    std::size_t count = 1;
+    for (hsize_t d : dims) {
+      if (d > file_size_) fail(std::string(path) + " is larger than the file");
+      count *= d;
+    }
+    if (count * sizeof(T) > file_size_) fail(std::string(path) + " is larger than the file");
+    if (!shape(dims)) fail(std::string(path) + " has the wrong shape: expected " + shape_name);
+    void* data = nullptr;
+    if constexpr (std::is_same_v<Dest, std::vector<Vec3>>) {
+      data = dest->empty() ? nullptr : dest->front().data();
+    } else if constexpr (std::is_same_v<Dest, T>) {
+      data = dest;
+    } else {
+      data = dest->data();
+    }
+    if (count > 0 && H5Dread(ds.get(), Type<T>::mem(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
+      fail(std::string("cannot read ") + path + hdf5_detail());
+    sum_.add(dims, data, count * sizeof(T));
+  }
+
+  hid_t file_;
+  const fs::path& path_;
+  uint64_t file_size_ = 0;
+  Checksum sum_;
+};
+
+Handle file_access(const fs::path& path) {
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  // Strong close: closing the file closes it now, and H5Fclose reports a failed flush.
+  // Version 1.8 object formats: readable by HDF5 1.8 and later, metadata checksummed.
+  if (!fapl.valid() || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG) < 0 ||
+      H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_V18) < 0)
+    throw CheckpointError(prefix(path) + "cannot set up HDF5 file access" + hdf5_detail());
+  return fapl;
+}
+
+// ---------------------------------------------------------------- store helpers
+
+constexpr const char* kStorePrefix = "checkpoint-";
+
+bool all_digits(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// checkpoint-<digits>.h5 -> step.
+bool checkpoint_step(const std::string& name, int64_t& step) {
+  const std::string pre = kStorePrefix, suf = ".h5";
+  if (name.size() <= pre.size() + suf.size() || name.compare(0, pre.size(), pre) != 0 ||
+      name.compare(name.size() - suf.size(), suf.size(), suf) != 0)
+    return false;
+  const std::string digits = name.substr(pre.size(), name.size() - pre.size() - suf.size());
+  if (!all_digits(digits) || digits.size() > 18) return false;
+  step = std::stoll(digits);
+  return true;
+}
+
+// checkpoint-<digits>.h5.tmp-<pid> -> pid.
+bool temporary_pid(const std::string& name, long& pid) {
+  const std::size_t at = name.rfind(".tmp-");
+  int64_t step = 0;
+  if (at == std::string::npos || !checkpoint_step(name.substr(0, at), step)) return false;
+  const std::string digits = name.substr(at + 5);
+  if (!all_digits(digits) || digits.size() > 9) return false;
+  pid = std::stol(digits);
+  return true;
+}
+
+std::vector<std::pair<int64_t, fs::path>> checkpoints_in(const fs::path& dir) {
+  std::vector<std::pair<int64_t, fs::path>> found;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    int64_t step = 0;
+    if (checkpoint_step(it->path().filename().string(), step)) found.emplace_back(step, it->path());
+  }
+  std::sort(found.begin(), found.end());
+  return found;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- public API
+
+void write_checkpoint(const fs::path& path, const SimulationState& state) {
+  const std::string problem = inconsistency(state);
+  if (!problem.empty()) throw CheckpointError(prefix(path) + "cannot write an inconsistent state: " + problem);
+  QuietHdf5 quiet;
+
+  Header h;
+  h.params_text = canonical_text(state.params);
+  h.params_hash = params_hash(state.params);
+  h.engine_version = engine_version();
+  h.git_commit = engine_git_commit();
+  h.build_flags = engine_build_flags();
+  std::fill(std::begin(h.element_step), std::end(h.element_step), state.step);
+  std::fill(std::begin(h.element_time), std::end(h.element_time), state.time);
+  h.q_rows = state.observations.samples();
+  h.q_cols = state.observations.slices();
+
+  Counter counter;
+  visit_layout(counter, state, h);
+  const int abort_after = std::getenv(kAbortHookVariable) != nullptr ? counter.items / 2 : -1;
+
+  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  fs::path tmp = path;
+  tmp += ".tmp-" + std::to_string(::getpid());
+  try {
+    {
+      Handle fapl = file_access(path);
+      Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose);
+      if (!file.valid()) throw CheckpointError(prefix(path) + "cannot create " + tmp.string() + hdf5_detail());
+      Writer w(file.get(), path, abort_after);
+      w.h5md_metadata();
+      visit_layout(w, state, h);
+      {
+        Handle segwave(H5Oopen(file.get(), "/segwave", H5P_DEFAULT), H5Oclose);
+        Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+        Handle attr(H5Acreate2(segwave.get(), "checksum", H5T_STD_U64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                    H5Aclose);
+        const uint64_t sum = w.checksum();
+        if (!attr.valid() || H5Awrite(attr.get(), H5T_NATIVE_UINT64, &sum) < 0)
+          throw CheckpointError(prefix(path) + "cannot write the checksum" + hdf5_detail());
+      }
+      if (file.close() < 0) throw CheckpointError(prefix(path) + "cannot close " + tmp.string() + hdf5_detail());
+    }
+    fsync_path(tmp, O_RDONLY, path, "the new file");
+    if (std::rename(tmp.c_str(), path.c_str()) != 0)
+      throw CheckpointError(prefix(path) + "cannot rename " + tmp.string() + " into place: " + std::strerror(errno));
+    fsync_path(dir, O_RDONLY | O_DIRECTORY, path, "the directory");
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+SimulationState read_checkpoint(const fs::path& path, const std::optional<std::string>& expected_params_hash) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw CheckpointError(prefix(path) + "no such file");
+  if (!fs::is_regular_file(path, ec)) throw CheckpointError(prefix(path) + "not a regular file");
+  QuietHdf5 quiet;
+  const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
+  if (is_hdf5 <= 0) {
+    const std::string detail = hdf5_detail();
+    throw CheckpointError(prefix(path) + "not an HDF5 file" + (is_hdf5 < 0 ? detail : std::string()));
+  }
+  Handle fapl = file_access(path);
+  Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose);
+  if (!file.valid()) throw CheckpointError(prefix(path) + "cannot open the HDF5 file" + hdf5_detail());
+  Reader r(file.get(), path);
+
+  // The version first: another format may lay the rest out differently.
+  {
+    Reader probe(file.get(), path);
+    int32_t version = 0;
+    if (!probe.exists("/segwave")) r.fail("no /segwave group: not a segwave checkpoint");
+    probe.attribute("/segwave", "format_version", version);
+    if (version != kCheckpointFormatVersion)
+      throw CheckpointMismatch(prefix(path) + "written in checkpoint format version " + std::to_string(version) +
+                               "; this engine (segwave " + engine_version() + ") reads format version " +
+                               std::to_string(kCheckpointFormatVersion));
+  }
+
+  SimulationState s;
+  Header h;
+  visit_layout(r, s, h);
+  uint64_t stored = 0;
+  {
+    Reader plain(file.get(), path);
+    plain.attribute("/segwave", "checksum", stored);
+  }
+  if (stored != r.checksum())
+    r.fail("checksum mismatch: stored " + hex64(stored) + ", computed " + hex64(r.checksum()));
+
+  const std::string problem = inconsistency(s);
+  if (!problem.empty()) r.fail(problem);
+  if (h.q_rows != s.observations.samples() || h.q_cols != s.observations.slices())
+    r.fail("/observables/q is not samples x slices");
+  for (int e = 0; e < 5; ++e)
+    if (h.element_step[e] != s.step || std::memcmp(&h.element_time[e], &s.time, sizeof s.time) != 0)
+      r.fail("the step or time of a /particles/all element differs from /segwave/step, /segwave/time");
+
+  try {
+    s.params = params_from_canonical_text(h.params_text);
+  } catch (const std::exception& e) {
+    r.fail(std::string("/segwave/params does not parse: ") + e.what());
+  }
+  const std::string recomputed = params_hash(s.params);
+  if (recomputed != h.params_hash)
+    r.fail("stored parameter hash " + h.params_hash + " does not match the hash of its parameters, " + recomputed);
+  if (expected_params_hash && *expected_params_hash != h.params_hash)
+    throw CheckpointMismatch(prefix(path) + "belongs to another run: its parameter hash is " + h.params_hash +
+                             ", this run's is " + *expected_params_hash);
+  return s;
+}
+
+CheckpointStore::CheckpointStore(fs::path dir, int keep) : dir_(std::move(dir)), keep_(keep) {
+  if (keep_ < 1)
+    throw std::invalid_argument("CheckpointStore: keep = " + std::to_string(keep_) + " must be at least 1");
+}
+
+fs::path CheckpointStore::write(const SimulationState& state) {
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec) throw CheckpointError("checkpoint directory " + dir_.string() + ": cannot create it: " + ec.message());
+  char name[64];
+  std::snprintf(name, sizeof name, "checkpoint-%012lld.h5", static_cast<long long>(state.step));
+  const fs::path path = dir_ / name;
+  write_checkpoint(path, state);
+
+  // The new file is in place: now tidy up. Checkpoints of later steps are left from a state
+  // this run no longer follows (damaged ones load_newest skipped): the new one supersedes them.
+  // Failures to delete are ignored: housekeeping, not data.
+  std::error_code ignored;
+  auto found = checkpoints_in(dir_);
+  std::erase_if(found, [&](const auto& c) {
+    if (c.first <= state.step) return false;
+    fs::remove(c.second, ignored);
+    return true;
+  });
+  const std::size_t keep = static_cast<std::size_t>(keep_);
+  for (std::size_t i = 0; i + keep < found.size(); ++i) fs::remove(found[i].second, ignored);
+  // Temporary files of writers that died (a live process's file is left alone).
+  std::vector<fs::path> stale;
+  std::error_code walk;
+  for (fs::directory_iterator it(dir_, walk), end; !walk && it != end; it.increment(walk)) {
+    long pid = 0;
+    if (!temporary_pid(it->path().filename().string(), pid)) continue;
+    const bool alive = pid == ::getpid() || ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH;
+    if (!alive) stale.push_back(it->path());
+  }
+  for (const auto& f : stale) fs::remove(f, ignored);
+  return path;
+}
+
+std::optional<SimulationState> CheckpointStore::load_newest(const std::string& expected_params_hash,
+                                                            std::vector<std::string>& warnings) const {
+  const std::vector<fs::path> files = list();
+  for (std::size_t k = files.size(); k-- > 0;) {
+    try {
+      return read_checkpoint(files[k], expected_params_hash);
+    } catch (const CheckpointError& e) {
+      std::string reason = e.what();
+      const std::string pre = prefix(files[k]);
+      if (reason.compare(0, pre.size(), pre) == 0) reason.erase(0, pre.size());
+      warnings.push_back("checkpoint " + files[k].string() + " is damaged (" + reason + "); " +
+                         (k > 0 ? "using the previous one" : "no earlier checkpoint is left"));
+    }
+  }
+  return std::nullopt;
+}
+
+std::vector<fs::path> CheckpointStore::list() const {
+  std::vector<fs::path> out;
+  for (auto& [step, path] : checkpoints_in(dir_)) out.push_back(std::move(path));
+  return out;
+}
+
+}  // namespace segwave

@@ -1,0 +1,132 @@
+// Helpers of the checkpoint tests: a small drum, a scratch directory, exact comparisons,
+// and byte-level file surgery (truncate, flip).
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "observations.h"
+#include "params.h"
+#include "scene.h"
+#include "simulation.h"
+#include "state.h"
+
+namespace segwave::checkpoint_test {
+
+namespace fs = std::filesystem;
+
+// The paper's particles in a 24 mm drum (about 700 particles), counts from the fill fraction.
+inline SimulationParams small_drum() {
+  SimulationParams p;
+  p.drum.radius = 0.012;
+  p.drum.length = 0.030;
+  p.scene.n_total = 0;
+  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
+  p.numerics.threads = 1;  // results do not depend on it; one thread is fastest for 700 particles
+  return p;
+}
+
+// Steps `sim` to `until` (absolute step), recording an observation sample every
+// `sample_every` steps: the same record whether or not the run was split.
+inline void advance(Simulation& sim, int64_t until, int64_t sample_every = 40) {
+  while (sim.state().step < until) {
+    sim.step();
+    if (sim.state().step % sample_every == 0) record_sample(sim);
+  }
+}
+
+// A checkpoint read back has threads = 0 (not stored); the tests run on one thread.
+inline SimulationState with_one_thread(SimulationState s) {
+  s.params.numerics.threads = 1;
+  return s;
+}
+
+// A fresh scratch directory per test, removed afterwards.
+class ScratchDir : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("segwave-checkpoint-" + std::string(info->test_suite_name()) + "-" + info->name() + "-" +
+            std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  fs::path dir_;
+};
+
+template <typename T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+template <typename T>
+bool same_bits(const T& a, const T& b) {
+  return std::memcmp(&a, &b, sizeof(T)) == 0;
+}
+
+// Every field, bit for bit (state_hash as well, which also covers every field).
+inline void expect_identical(const SimulationState& a, const SimulationState& b) {
+  EXPECT_EQ(canonical_text(a.params), canonical_text(b.params));
+  EXPECT_TRUE(same_bits(a.id, b.id)) << "id (particle order) differs";
+  EXPECT_TRUE(same_bits(a.species, b.species)) << "species differs";
+  EXPECT_TRUE(same_bits(a.radius, b.radius)) << "radius differs";
+  EXPECT_TRUE(same_bits(a.position, b.position)) << "position differs";
+  EXPECT_TRUE(same_bits(a.velocity, b.velocity)) << "velocity differs";
+  EXPECT_TRUE(same_bits(a.omega, b.omega)) << "omega differs";
+  EXPECT_TRUE(same_bits(a.force, b.force)) << "force differs";
+  EXPECT_TRUE(same_bits(a.torque, b.torque)) << "torque differs";
+  for (int w = 0; w < kNumWallSurfaces; ++w)
+    EXPECT_TRUE(same_bits(a.wall_spring[w], b.wall_spring[w])) << "wall_spring " << w << " differs";
+  EXPECT_TRUE(same_bits(a.reference_position, b.reference_position)) << "reference_position differs";
+  EXPECT_EQ(a.neighbor_builds, b.neighbor_builds);
+  EXPECT_EQ(a.step, b.step);
+  EXPECT_TRUE(same_bits(a.time, b.time)) << "time differs";
+  EXPECT_TRUE(same_bits(a.drum_angle, b.drum_angle)) << "drum_angle differs";
+  EXPECT_EQ(a.rng_state, b.rng_state);
+  const ObservationLog &x = a.observations, &y = b.observations;
+  EXPECT_TRUE(same_bits(x.step, y.step)) << "observations.step differs";
+  EXPECT_TRUE(same_bits(x.time, y.time)) << "observations.time differs";
+  EXPECT_TRUE(same_bits(x.kinetic_energy, y.kinetic_energy)) << "observations.kinetic_energy differs";
+  EXPECT_TRUE(same_bits(x.max_overlap, y.max_overlap)) << "observations.max_overlap differs";
+  EXPECT_TRUE(same_bits(x.contacts_per_particle, y.contacts_per_particle));
+  EXPECT_TRUE(same_bits(x.wall_contacts_per_particle, y.wall_contacts_per_particle));
+  EXPECT_TRUE(same_bits(x.angle_of_repose, y.angle_of_repose)) << "observations.angle_of_repose differs";
+  EXPECT_TRUE(same_bits(x.q_mean, y.q_mean)) << "observations.q_mean differs";
+  EXPECT_TRUE(same_bits(x.front, y.front)) << "observations.front differs";
+  EXPECT_TRUE(same_bits(x.penetration, y.penetration)) << "observations.penetration differs";
+  EXPECT_TRUE(same_bits(x.slice_z, y.slice_z)) << "observations.slice_z differs";
+  EXPECT_TRUE(same_bits(x.q, y.q)) << "observations.q differs";
+  EXPECT_EQ(hex64(state_hash(a)), hex64(state_hash(b)));
+}
+
+inline std::vector<char> read_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+inline void write_bytes(const fs::path& path, const std::vector<char>& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+// Offset of the first occurrence of `needle` in the file's bytes, or npos.
+inline std::size_t find_bytes(const std::vector<char>& hay, const void* needle, std::size_t n) {
+  const char* p = static_cast<const char*>(needle);
+  auto it = std::search(hay.begin(), hay.end(), p, p + n);
+  return it == hay.end() ? std::string::npos : static_cast<std::size_t>(it - hay.begin());
+}
+
+}  // namespace segwave::checkpoint_test
