@@ -7,6 +7,7 @@ add_library(segwave_engine
   scene.cpp
   lammps_data.cpp
   observables.cpp
+  observations.cpp
   version.cpp
 )
 target_include_directories(segwave_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${SEGWAVE_GENERATED})
