@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+
+#include <omp.h>
 
 namespace segwave {
 
@@ -96,21 +99,31 @@ void build_neighbor_list(const CellGrid& grid, const std::vector<Eigen::Vector3d
   const int n = static_cast<int>(x.size());
   const CellIndex ci = index_cells(grid, x);
 
+  // One scan: each thread collects the rows of one contiguous block, in row order, into its
+  // own buffer; the buffers are then concatenated in block order. The list is the same for any
+  // thread count.
   out.row_start.assign(n + 1, 0);
-#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
-  for (int i = 0; i < n; ++i) {
-    int count = 0;
-    for_each_candidate(grid, ci, x, radius, skin, i, [&](int) { ++count; });
-    out.row_start[i + 1] = count;
+  std::vector<std::vector<int32_t>> block(std::max(1, threads));
+  std::vector<int> block_first(block.size() + 1, n);
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num(), team = omp_get_num_threads();
+    const int first = static_cast<int>(static_cast<int64_t>(n) * t / team);
+    const int last = static_cast<int>(static_cast<int64_t>(n) * (t + 1) / team);
+    block_first[t] = first;
+    std::vector<int32_t>& b = block[t];
+    b.clear();
+    b.reserve(static_cast<std::size_t>(last - first) * 8);
+    for (int i = first; i < last; ++i) {
+      const std::size_t before = b.size();
+      for_each_candidate(grid, ci, x, radius, skin, i, [&](int j) { b.push_back(j); });
+      out.row_start[i + 1] = static_cast<int32_t>(b.size() - before);
+    }
   }
   for (int i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
-
   out.partner.resize(out.row_start[n]);
-#pragma omp parallel for schedule(dynamic, 256) num_threads(threads)
-  for (int i = 0; i < n; ++i) {
-    int slot = out.row_start[i];
-    for_each_candidate(grid, ci, x, radius, skin, i, [&](int j) { out.partner[slot++] = j; });
-  }
+  for (std::size_t t = 0; t < block.size(); ++t)
+    if (block_first[t] < n) std::copy(block[t].begin(), block[t].end(), out.partner.begin() + out.row_start[block_first[t]]);
 
   // Reverse index, slots ascending for each partner.
   out.rev_start.assign(n + 1, 0);

@@ -8,6 +8,8 @@
 #include <cstring>
 #include <limits>
 #include <numbers>
+#include <ranges>
+#include <utility>
 #include <sstream>
 
 #include "contact_law.h"
@@ -19,10 +21,6 @@ namespace {
 const char* kSpeciesName[kNumSpecies] = {"small", "large"};
 const char* kPairName[3] = {"small-small", "small-large", "large-large"};
 
-// Particles per OpenMP work item. Loops are scheduled dynamically so that a thread slowed by
-// other work on the machine does not hold the others up; each particle's arithmetic is the same
-// whichever thread does it, so results do not depend on the schedule.
-constexpr int kChunk = 256;
 
 // Longest neighbour row the pair pass handles (a row holds partners with a larger index within
 // r_i + r_j + skin: at most a few dozen in any packing of two sizes); checked at list builds.
@@ -251,14 +249,17 @@ static int thread_count(const SimulationParams& p) {
 }
 
 void Simulation::rebuild_neighbors(bool resort) {
+  const double t0 = omp_get_wtime();
   const double r_max = std::max(c_.species_present[kLarge] ? c_.radius[kLarge] : 0.0,
                                 c_.species_present[kSmall] ? c_.radius[kSmall] : 0.0);
   const CellGrid grid = make_grid(state_.params.drum.radius, state_.params.drum.length, 2.0 * r_max + c_.skin);
   const std::size_t n = state_.size();
   if (resort) {
     const std::vector<int32_t> order = cell_order(grid, state_.position);
+    const int nt = thread_count(state_.params);
     const auto permute = [&](auto& v) {
       std::remove_reference_t<decltype(v)> out(n);
+#pragma omp parallel for schedule(static) num_threads(nt)
       for (std::size_t k = 0; k < n; ++k) out[k] = v[order[k]];
       v.swap(out);
     };
@@ -276,9 +277,22 @@ void Simulation::rebuild_neighbors(bool resort) {
     ++state_.neighbor_builds;
   }
   build_neighbor_list(grid, state_.reference_position, state_.radius, c_.skin, thread_count(state_.params), list_);
-  slot_force_.assign(list_.slots(), Vec3::Zero());
-  slot_cross_.assign(list_.slots(), Vec3::Zero());
-  slot_active_.assign(list_.slots(), 0);
+  constexpr int64_t kBaseWork = 4;  // walls, gravity and the update, in units of one slot
+  work_prefix_.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    work_prefix_[i + 1] = work_prefix_[i] + kBaseWork + (list_.row_start[i + 1] - list_.row_start[i]) +
+                          (list_.rev_start[i + 1] - list_.rev_start[i]);
+  // Inactive slots are read with weight 0 by the gather, so they must hold finite values.
+  const std::size_t slots = list_.slots();
+  slot_force_.resize(slots);
+  slot_cross_.resize(slots);
+  slot_active_.resize(slots);
+#pragma omp parallel for schedule(static) num_threads(thread_count(state_.params))
+  for (std::size_t k = 0; k < slots; ++k) {
+    slot_force_[k].setZero();
+    slot_cross_[k].setZero();
+    slot_active_[k] = 0;
+  }
   for (std::size_t i = 0; i + 1 < list_.row_start.size(); ++i)
     if (list_.row_start[i + 1] - list_.row_start[i] > kMaxRow)
       throw BlowUpError("neighbour list: particle id " + std::to_string(state_.id[i]) + " has " +
@@ -286,6 +300,23 @@ void Simulation::rebuild_neighbors(bool resort) {
                         " neighbours within the skin, more than any physical packing allows (" +
                         std::to_string(kMaxRow) + ")");
   max_disp_sq_ = 0.0;
+  timings_.rebuild += omp_get_wtime() - t0;
+}
+
+// Each thread of the team owns one contiguous block of particles in every loop of the step, so
+// the positions and velocities it writes are the ones it reads next (measured: interleaved
+// chunks made two threads slower than one when the two cores sit far apart). Blocks hold equal
+// shares of the work estimate (neighbour slots + kBaseWork per particle). Each particle's
+// arithmetic is the same whichever thread does it: results do not depend on the split.
+std::pair<int, int> Simulation::thread_rows() const {
+  const int t = omp_get_thread_num(), team = omp_get_num_threads();
+  const int64_t total = work_prefix_.back();
+  const auto start = [&](int k) {
+    if (k >= team) return static_cast<int>(work_prefix_.size()) - 1;
+    const int64_t target = total * k / team;
+    return static_cast<int>(std::lower_bound(work_prefix_.begin(), work_prefix_.end(), target) - work_prefix_.begin());
+  };
+  return {start(t), start(t + 1)};
 }
 
 double Simulation::max_displacement_sq() const {
@@ -308,7 +339,6 @@ void Simulation::reset_clock() {
 // Each particle's sum runs over its contacts in list order: bit-identical for any thread count.
 void Simulation::compute_forces(double wall_omega, Update update) {
   SimulationState& s = state_;
-  const int n = static_cast<int>(s.size());
   const int nt = thread_count(s.params);
   const ContactParams& cp = s.params.contact;
   const double k_n = c_.k_n, k_s = c_.k_s, dt = c_.dt;
@@ -343,6 +373,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   double max_ratio = 0.0;
   double nonfinite_probe = 0.0;  // 0, or NaN once any value is not finite (order-independent)
 
+  const double t_pairs = omp_get_wtime();
   // Pass 1: every listed pair once; the row particle keeps its own running sum. Written on
   // plain doubles (a Vec3 is three contiguous doubles) with all constants in locals, so the
   // compiler keeps them in registers across the slot stores.
@@ -358,8 +389,8 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     gamma_s[k] = c_.gamma_s_pp[k];
   }
   const double radius_of[kNumSpecies] = {c_.radius[0], c_.radius[1]};
-#pragma omp parallel for schedule(dynamic, kChunk) num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
-  for (int i = 0; i < n; ++i) {
+#pragma omp parallel num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
+  for (const auto [first, last] = thread_rows(); int i : std::views::iota(first, last)) {
     const double xi0 = X[3 * i], xi1 = X[3 * i + 1], xi2 = X[3 * i + 2];
     const double vi0 = V[3 * i], vi1 = V[3 * i + 1], vi2 = V[3 * i + 2];
     const double wi0 = W[3 * i], wi1 = W[3 * i + 1], wi2 = W[3 * i + 2];
@@ -436,6 +467,8 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     tw[i] = Vec3(cs0, cs1, cs2);
   }
 
+  const double t_gather = omp_get_wtime();
+  timings_.pairs += t_gather - t_pairs;
   // Pass 2: gather partner contributions, add walls and gravity, update the particle.
   const int32_t* rev_start = list_.rev_start.data();
   const int32_t* rev_slot = list_.rev_slot.data();
@@ -447,9 +480,9 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   uint8_t* wall_mask = wall_mask_.data();
   const bool divider = divider_;
   double max_disp_sq = 0.0;
-#pragma omp parallel for schedule(dynamic, kChunk) num_threads(nt) reduction(+ : wall_contacts) \
-    reduction(max : max_ratio, max_disp_sq) reduction(+ : nonfinite_probe)
-  for (int i = 0; i < n; ++i) {
+#pragma omp parallel num_threads(nt) reduction(+ : wall_contacts) reduction(max : max_ratio, max_disp_sq) \
+    reduction(+ : nonfinite_probe)
+  for (const auto [first, last] = thread_rows(); int i : std::views::iota(first, last)) {
     // Partner contributions, branch-free: an inactive slot holds a stale (finite) value from
     // an earlier contact, or zero, and is weighted by 0.
     double f0 = fw[i].x(), f1 = fw[i].y(), f2 = fw[i].z();
@@ -567,6 +600,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     const Vec3& probe_b = update == Update::none ? t : ww[i];
     nonfinite_probe += (((probe_a.x() + probe_a.y()) + (probe_a.z() + probe_b.x())) + (probe_b.y() + probe_b.z())) * 0.0;
   }
+  timings_.gather += omp_get_wtime() - t_gather;
   if (update == Update::kick_drift) max_disp_sq_ = max_disp_sq;
   stats_.pair_contacts = pair_contacts;
   stats_.wall_contacts = wall_contacts;
@@ -580,7 +614,6 @@ void Simulation::step(bool omega_on) {
   const double wall_omega = omega_on ? s.params.drum.omega : 0.0;
   const double half_skin_sq = 0.25 * c_.skin * c_.skin;
   if (s.params.numerics.integrator == Integrator::velocity_verlet) {
-    const int n = static_cast<int>(s.size());
     const int nt = thread_count(s.params);
     const double dt = c_.dt, h = 0.5 * c_.dt;
     Vec3* x = s.position.data();
@@ -591,14 +624,16 @@ void Simulation::step(bool omega_on) {
     const Vec3* xref = s.reference_position.data();
     const uint8_t* sp = s.species.data();
     double max_disp_sq = 0.0;
-#pragma omp parallel for schedule(dynamic, kChunk) num_threads(nt) reduction(max : max_disp_sq)
-    for (int i = 0; i < n; ++i) {
+    const double t0 = omp_get_wtime();
+#pragma omp parallel num_threads(nt) reduction(max : max_disp_sq)
+    for (const auto [first, last] = thread_rows(); int i : std::views::iota(first, last)) {
       const int si = sp[i];
       v[i] += (h * c_.inv_mass[si]) * f[i];
       w[i] += (h * c_.inv_inertia[si]) * t[i];
       x[i] += dt * v[i];
       max_disp_sq = std::max(max_disp_sq, (x[i] - xref[i]).squaredNorm());
     }
+    timings_.integrate += omp_get_wtime() - t0;
     // NaN compares false: a non-finite position forces a rebuild and is caught below.
     if (!(max_disp_sq <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
     compute_forces(wall_omega, Update::half_kick);

@@ -53,6 +53,14 @@ class BlowUpError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Wall-clock seconds spent in each part of the step since construction (for benchmarks).
+struct StepTimings {
+  double integrate = 0;  // velocity Verlet's opening kick and drift
+  double pairs = 0;      // pass 1: particle-particle contacts
+  double gather = 0;     // pass 2: partner sums, walls, gravity, closing update
+  double rebuild = 0;    // neighbour-list rebuilds (sorting included)
+};
+
 struct StepStats {
   double max_overlap_ratio = 0;   // max overlap / smaller radius over the last step's contacts
   int64_t pair_contacts = 0;      // particle-particle contacts in the last step
@@ -76,6 +84,7 @@ class Simulation {
   const DerivedConstants& constants() const { return c_; }
   const NeighborList& neighbors() const { return list_; }
   const StepStats& last_stats() const { return stats_; }
+  const StepTimings& timings() const { return timings_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
 
   // Restarts the clock at t = 0 (end of settling) without touching particles.
@@ -92,11 +101,13 @@ class Simulation {
   void compute_forces(double wall_omega, Update update);
   [[noreturn]] void report_blowup() const;
   double max_displacement_sq() const;
+  std::pair<int, int> thread_rows() const;  // this OpenMP thread's block of particles
 
   SimulationState state_;
   DerivedConstants c_;
   NeighborList list_;
   StepStats stats_;
+  StepTimings timings_;
   std::vector<std::string> warnings_;
   // Per-slot scratch of the pair pass (force on the row particle, n x F_t). Never part of the
   // state: recomputed every step.
@@ -104,6 +115,8 @@ class Simulation {
   std::vector<uint8_t> slot_active_;
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
+  // Prefix sums of the per-particle work estimate, for the per-thread blocks (rebuilt with the list).
+  std::vector<int64_t> work_prefix_;
   double max_disp_sq_ = 0;
   bool divider_ = false;
   bool bad_value_ = false;       // a non-finite value appeared in the last step

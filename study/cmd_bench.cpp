@@ -52,6 +52,7 @@ int cmd_bench(const std::vector<std::string>& args) {
   const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_setup).count();
 
   const int64_t builds0 = sim.state().neighbor_builds;
+  const StepTimings timings0 = sim.timings();
   int64_t contact_sum = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (int64_t k = 0; k < steps; ++k) {
@@ -67,15 +68,22 @@ int cmd_bench(const std::vector<std::string>& args) {
   const int64_t rebuilds = s.neighbor_builds - builds0;
   const int used_threads = threads > 0 ? threads : omp_get_max_threads();
   const std::string hash = hex64(state_hash(s));
+  const StepTimings& tm = sim.timings();
+  const double per_step = 1e3 / static_cast<double>(steps);  // seconds -> ms per step
+  const double ms_integrate = (tm.integrate - timings0.integrate) * per_step;
+  const double ms_pairs = (tm.pairs - timings0.pairs) * per_step;
+  const double ms_gather = (tm.gather - timings0.gather) * per_step;
+  const double ms_rebuild = (tm.rebuild - timings0.rebuild) * per_step;
   if (format == "json") {
     std::printf(
         "{\"particles\": %zu, \"steps\": %lld, \"threads\": %d, \"seconds\": %.6f, \"particle_steps_per_s\": %.1f, "
         "\"ms_per_step\": %.6f, \"contacts_per_particle\": %.4f, \"neighbor_rebuilds\": %lld, \"dt\": %.9g, "
         "\"warmup_steps\": %lld, \"setup_seconds\": %.3f, \"state_hash\": \"%s\", \"version\": \"%s\", "
-        "\"git_commit\": \"%s\"}\n",
+        "\"git_commit\": \"%s\", \"ms_per_step_parts\": {\"integrate\": %.4f, \"pairs\": %.4f, \"gather\": %.4f, "
+        "\"rebuild\": %.4f}}\n",
         s.size(), static_cast<long long>(steps), used_threads, seconds, pss, 1e3 * seconds / steps, cpp,
         static_cast<long long>(rebuilds), sim.constants().dt, static_cast<long long>(warmup), setup_s, hash.c_str(),
-        engine_version(), engine_git_commit());
+        engine_version(), engine_git_commit(), ms_integrate, ms_pairs, ms_gather, ms_rebuild);
   } else {
     std::printf("particles            %zu\n", s.size());
     std::printf("threads              %d\n", used_threads);
@@ -88,6 +96,8 @@ int cmd_bench(const std::vector<std::string>& args) {
     std::printf("contacts / particle  %.3f\n", cpp);
     std::printf("neighbour rebuilds   %lld\n", static_cast<long long>(rebuilds));
     std::printf("list slots/particle  %.3f\n", static_cast<double>(sim.neighbors().slots()) / n);
+    std::printf("ms / step by part    integrate %.3f, pairs %.3f, gather+walls %.3f, rebuild %.3f\n", ms_integrate,
+                ms_pairs, ms_gather, ms_rebuild);
     std::printf("state_hash           %s\n", hash.c_str());
   }
   return 0;

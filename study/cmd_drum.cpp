@@ -1,4 +1,6 @@
-// `study drum`: one drum run with live progress, printing its observables as it goes.
+// `study drum`: one drum run with live progress, printing its observables as it goes:
+// kinetic energy per particle, the largest overlap, contacts per particle, the dynamic angle
+// of repose [degrees], the slice-averaged segregation q and the wave front (docs/observables.md).
 #include <omp.h>
 
 #include <chrono>
@@ -7,6 +9,7 @@
 #include <iostream>
 
 #include "cli_util.h"
+#include "observations.h"
 #include "presets.h"
 #include "scene.h"
 #include "simulation.h"
@@ -43,6 +46,7 @@ int cmd_drum(const std::vector<std::string>& args) {
   p.numerics.integrator = integrator_from_name(integrator);
   p.numerics.threads = threads;
   p.scene.seed = seed;
+  p.observe.sample_interval = sample;
 
   const auto wall0 = std::chrono::steady_clock::now();
   const auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
@@ -56,8 +60,8 @@ int cmd_drum(const std::vector<std::string>& args) {
   const SettleReport rep = settle(sim);
   std::printf("settled in %.3f s simulated (%lld steps, %.1f s wall): KE per particle %.3g J < %.3g J\n", rep.time,
               static_cast<long long>(rep.steps), wall(), rep.ke_per_particle, rep.ke_threshold);
-  std::printf("%8s %12s %10s %10s %10s %9s %8s\n", "t [s]", "KE/part [J]", "overlap/d", "contacts", "steps/s",
-              "wall", "ETA");
+  std::printf("%8s %11s %9s %8s %7s %7s %9s %9s %8s %8s\n", "t [s]", "KE/part [J]", "overlap/d", "contacts",
+              "angle", "q_mean", "front [m]", "p-steps/s", "wall", "ETA");
   const int64_t total_steps = static_cast<int64_t>(std::llround(duration / c.dt));
   const int64_t sample_steps = std::max<int64_t>(1, std::llround(sample / c.dt));
   const double n = static_cast<double>(sim.state().size());
@@ -69,12 +73,21 @@ int cmd_drum(const std::vector<std::string>& args) {
     const SimulationState& s = sim.state();
     const double elapsed = wall() - wall_start;
     const double rate = static_cast<double>(s.step) / elapsed;
-    const double overlap_d = 0.5 * sim.last_stats().max_overlap_ratio;  // ratio is per radius
-    std::printf("%8.3f %12.4g %10.4g %10.3f %10.3g %9s %8s\n", s.time, kinetic_energy(s, c), overlap_d,
-                2.0 * static_cast<double>(sim.last_stats().pair_contacts) / n, rate, format_duration(elapsed).c_str(),
+    record_sample(sim);
+    const ObservationLog& log = s.observations;
+    const std::size_t k = log.samples() - 1;
+    std::printf("%8.3f %11.4g %9.3g %8.3f %7.2f %7.3f %9.4f %9.3g %8s %8s\n", s.time, log.kinetic_energy[k],
+                log.max_overlap[k], log.contacts_per_particle[k], log.angle_of_repose[k], log.q_mean[k],
+                log.front[k], rate * n, format_duration(elapsed).c_str(),
                 format_duration(static_cast<double>(total_steps - s.step) / rate).c_str());
     std::fflush(stdout);
   }
+  // The final segregation profile q(z), as one row of the paper's Fig. 3.
+  const ObservationLog& log = sim.state().observations;
+  const std::size_t last = log.samples() - 1;
+  std::printf("\nq(t = %.3f s, z):\n%10s %8s\n", log.time[last], "z [mm]", "q");
+  for (std::size_t k = 0; k < log.slices(); ++k)
+    std::printf("%10.1f %8.3f\n", 1e3 * log.slice_z[k], log.q[last * log.slices() + k]);
   return 0;
 }
 
