@@ -3,6 +3,8 @@ add_library(segwave_study
   cli_util.cpp
   cmd_drum.cpp
   cmd_bench.cpp
+  cmd_worker.cpp
+  worker.cpp
 )
 target_include_directories(segwave_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segwave_study PUBLIC segwave_engine Boost::program_options)

@@ -9,11 +9,15 @@ namespace po = boost::program_options;
 namespace segwave {
 
 bool parse_options(const std::string& command, const std::vector<std::string>& args,
-                   const po::options_description& desc, po::variables_map& vm) {
+                   const po::options_description& desc, po::variables_map& vm,
+                   const po::positional_options_description* positional) {
   po::options_description all = desc;
   all.add_options()("help,h", "show this help");
   try {
-    po::store(po::command_line_parser(args).options(all).run(), vm);
+    po::command_line_parser parser(args);
+    parser.options(all);
+    if (positional) parser.positional(*positional);
+    po::store(parser.run(), vm);
     if (vm.count("help")) {
       std::cout << "usage: study " << command << " [options]\n\n" << all << "\n";
       return false;

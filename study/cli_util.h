@@ -14,7 +14,8 @@ namespace segwave {
 // option. Returns false (after printing the help) when --help was given.
 bool parse_options(const std::string& command, const std::vector<std::string>& args,
                    const boost::program_options::options_description& desc,
-                   boost::program_options::variables_map& vm);
+                   boost::program_options::variables_map& vm,
+                   const boost::program_options::positional_options_description* positional = nullptr);
 
 // Human-readable seconds: "42 s", "3 min 05 s", "2 h 10 min".
 std::string format_duration(double seconds);

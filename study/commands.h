@@ -15,5 +15,6 @@ class UsageError : public std::runtime_error {
 
 int cmd_drum(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
+int cmd_worker(const std::vector<std::string>& args);
 
 }  // namespace segwave

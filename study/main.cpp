@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "checkpoint.h"
 #include "commands.h"
 #include "simulation.h"
 #include "version.h"
@@ -20,6 +21,7 @@ const char* kUsage =
     "commands:\n"
     "  drum     run one drum simulation with live progress and observables\n"
     "  bench    time the paper scene and print particle-steps per second\n"
+    "  worker   run or resume one run directory (checkpointed; SIGINT/SIGTERM checkpoint and exit)\n"
     "\n"
     "options:\n"
     "  -h, --help     this help; `study <command> --help` for a command's options\n"
@@ -47,12 +49,16 @@ int main(int argc, char** argv) {
     }
     if (cmd == "drum") return segwave::cmd_drum(args);
     if (cmd == "bench") return segwave::cmd_bench(args);
+    if (cmd == "worker") return segwave::cmd_worker(args);
     std::cerr << "study: unknown command '" << cmd << "'\n\n" << kUsage;
     return 2;
   } catch (const segwave::UsageError& e) {
     std::cerr << "study " << cmd << ": " << e.what() << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {
+    std::cerr << "study " << cmd << ": " << e.what() << "\n";
+    return 2;
+  } catch (const segwave::CheckpointMismatch& e) {
     std::cerr << "study " << cmd << ": " << e.what() << "\n";
     return 2;
   } catch (const segwave::BlowUpError& e) {

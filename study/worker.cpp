@@ -1,0 +1,178 @@
+#include "worker.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "checkpoint.h"
+#include "cli_util.h"
+#include "observations.h"
+#include "scene.h"
+#include "simulation.h"
+#include "version.h"
+
+namespace segwave {
+
+namespace {
+
+volatile std::sig_atomic_t g_signal = 0;
+
+// First SIGINT / SIGTERM: remember it, the run loop checkpoints and returns. A second one
+// ends the process at once: checkpoints are written atomically, so nothing is damaged.
+extern "C" void on_signal(int sig) {
+  if (g_signal != 0) {
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+    return;
+  }
+  g_signal = sig;
+}
+
+class RunLog {
+ public:
+  explicit RunLog(const std::filesystem::path& path) : out_(path, std::ios::app) {
+    if (!out_) throw std::runtime_error(path.string() + ": cannot open the run log for writing");
+  }
+  void line(const std::string& text) {
+    out_ << text << '\n';
+    out_.flush();
+  }
+
+ private:
+  std::ofstream out_;
+};
+
+std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument(path.string() + ": cannot read the run's parameter file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Small text file replaced atomically (temporary + rename), so readers never see half of it.
+void write_progress(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << text;
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+}  // namespace
+
+int run_worker(const WorkerOptions& o) {
+  if (!(o.duration > 0) || !std::isfinite(o.duration))
+    throw std::invalid_argument("--duration = " + fmt("%g", o.duration) + ": must be > 0 [s]");
+  if (o.checkpoint_interval < 0 || o.checkpoint_wall < 0)
+    throw std::invalid_argument("checkpoint intervals must be >= 0 (0 = off)");
+  if (o.keep < 1) throw std::invalid_argument("--keep = " + std::to_string(o.keep) + ": must be >= 1");
+
+  SimulationParams params = params_from_canonical_text(read_file(o.run_dir / kParamsFile));
+  params.numerics.threads = o.threads;
+  validate(params);
+  const std::string hash = params_hash(params);
+  RunLog log(o.run_dir / kLogFile);
+  CheckpointStore store(o.run_dir, o.keep);
+
+  g_signal = 0;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+
+  const auto wall0 = std::chrono::steady_clock::now();
+  const auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
+
+  std::vector<std::string> warnings;
+  std::optional<SimulationState> resumed = store.load_newest(hash, warnings);
+  for (const auto& w : warnings) log.line("warning: " + w);
+  std::optional<Simulation> sim;
+  if (resumed) {
+    resumed->params.numerics.threads = o.threads;
+    sim.emplace(std::move(*resumed));
+    log.line("resumed from step " + std::to_string(sim->state().step) + " (t = " + fmt("%.6g", sim->state().time) +
+             " s), engine " + engine_version() + " " + engine_git_commit() + ", pid " + std::to_string(getpid()));
+  } else {
+    log.line("new run " + hash + ", engine " + engine_version() + " " + engine_git_commit() + ", pid " +
+             std::to_string(getpid()));
+    sim.emplace(place_particles(params));
+    const SettleReport rep = settle(*sim);
+    log.line("settled " + std::to_string(sim->state().size()) + " particles in " + fmt("%.4g", rep.time) +
+             " s simulated (" + std::to_string(rep.steps) + " steps)");
+    record_sample(*sim);  // t = 0
+    store.write(sim->state());
+  }
+  for (const auto& w : sim->warnings()) log.line(w);
+
+  const double dt = sim->constants().dt;
+  const int64_t total_steps = std::llround(o.duration / dt);
+  const int64_t ckpt_steps = o.checkpoint_interval > 0 ? std::max<int64_t>(1, std::llround(o.checkpoint_interval / dt)) : 0;
+  const double sample_interval = params.observe.sample_interval;
+  const auto sample_step = [&](std::size_t j) { return std::llround(static_cast<double>(j) * sample_interval / dt); };
+  const double n = static_cast<double>(sim->state().size());
+
+  const int64_t start_step = sim->state().step;
+  const double run_wall0 = wall();
+  double last_ckpt_wall = run_wall0;
+  double last_progress_wall = -1e9;
+  const auto progress = [&](const char* status) {
+    const SimulationState& s = sim->state();
+    const double elapsed = wall() - run_wall0;
+    const double rate = elapsed > 0 ? static_cast<double>(s.step - start_step) / elapsed : 0.0;
+    std::ostringstream p;
+    p << "status = " << status << "\nstep = " << s.step << "\ntotal_steps = " << total_steps << "\ntime = "
+      << fmt("%.9g", s.time) << "\nduration = " << fmt("%.9g", o.duration) << "\nparticle_steps_per_s = "
+      << fmt("%.4g", rate * n) << "\neta_s = "
+      << fmt("%.1f", rate > 0 ? static_cast<double>(total_steps - s.step) / rate : -1.0) << "\nsamples = "
+      << s.observations.samples() << "\n";
+    write_progress(o.run_dir / kProgressFile, p.str());
+  };
+  const auto checkpoint = [&](const char* why) {
+    const std::filesystem::path file = store.write(sim->state());
+    last_ckpt_wall = wall();
+    log.line(std::string("checkpoint ") + file.filename().string() + " (" + why + ", t = " +
+             fmt("%.6g", sim->state().time) + " s)");
+  };
+
+  if (sim->state().step >= total_steps) {
+    progress("done");
+    log.line("already done at step " + std::to_string(sim->state().step));
+    return 0;
+  }
+  while (sim->state().step < total_steps) {
+    if (g_signal != 0) {
+      const int sig = g_signal;
+      checkpoint(sig == SIGINT ? "interrupted: SIGINT" : "interrupted: SIGTERM");
+      progress("interrupted");
+      return 128 + sig;
+    }
+    sim->step();
+    const SimulationState& s = sim->state();
+    if (s.step == sample_step(s.observations.samples())) record_sample(*sim);
+    const bool on_interval = ckpt_steps > 0 && s.step % ckpt_steps == 0;
+    const bool on_wall = o.checkpoint_wall > 0 && wall() - last_ckpt_wall >= o.checkpoint_wall;
+    if ((on_interval || on_wall) && s.step < total_steps) checkpoint(on_interval ? "interval" : "wall clock");
+    if (wall() - last_progress_wall >= 2.0) {
+      progress("running");
+      last_progress_wall = wall();
+    }
+  }
+  checkpoint("final");
+  progress("done");
+  log.line("done: " + std::to_string(total_steps) + " steps in " + format_duration(wall()));
+  return 0;
+}
+
+}  // namespace segwave

@@ -1,0 +1,25 @@
+// Running the `study` executable from tests: spawn, wait, kill.
+#pragma once
+
+#include <sys/types.h>
+
+#include <string>
+#include <vector>
+
+namespace segwave::e2e {
+
+struct Child {
+  pid_t pid = -1;
+};
+
+// Starts `args[0]` with `args`, stdout and stderr appended to `log`, with `env` added to the
+// environment ("NAME=value").
+Child spawn(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {});
+
+// Waits for the child; returns its exit code, or 128 + signal if a signal ended it.
+int wait_exit(Child c);
+
+// Waits at most `seconds`; returns true and sets `code` if it ended.
+bool wait_exit_for(Child c, double seconds, int& code);
+
+}  // namespace segwave::e2e

@@ -1,0 +1,250 @@
+// The worker as a user runs it, killed at any moment: `study worker RUN_DIR` again continues,
+// and the end result has the same bits as a run that never stopped.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <unistd.h>
+
+#include "checkpoint.h"
+#include "process.h"
+#include "rng.h"
+#include "simulation.h"
+
+using namespace segwave;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A tiny drum (about 300 particles) so that a whole run takes a second or two.
+SimulationParams tiny_drum() {
+  SimulationParams p;
+  p.drum.radius = 0.010;
+  p.drum.length = 0.020;
+  p.scene.n_total = 0;
+  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
+  p.scene.settle_ke_fraction = 1e-3;
+  p.observe.sample_interval = 0.005;
+  p.observe.segregation.slice_width = 0.004;
+  return p;
+}
+
+constexpr double kDuration = 0.06;          // simulated seconds after rotation starts
+constexpr double kCheckpointEvery = 0.003;  // simulated seconds: 20 per run
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::path(SEGWAVE_TEST_TMP) / "e2e" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  std::ofstream(d / "params.txt") << canonical_text(tiny_drum());
+  return d;
+}
+
+std::vector<std::string> worker_args(const fs::path& dir, double duration, int keep = 3) {
+  return {SEGWAVE_STUDY_BINARY, "worker", dir.string(), "--duration", std::to_string(duration),
+          "--checkpoint-interval", std::to_string(kCheckpointEvery), "--checkpoint-wall", "0",
+          "--keep", std::to_string(keep), "--threads", "1"};
+}
+
+int run_to_end(const fs::path& dir, double duration, int keep = 3, const std::vector<std::string>& env = {}) {
+  return e2e::wait_exit(e2e::spawn(worker_args(dir, duration, keep), (dir / "worker.out").string(), env));
+}
+
+SimulationState newest(const fs::path& dir) {
+  std::vector<std::string> warnings;
+  auto s = CheckpointStore(dir).load_newest(params_hash(tiny_drum()), warnings);
+  if (!s) throw std::runtime_error("no checkpoint in " + dir.string());
+  return *s;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+template <typename T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+void expect_same_run(const SimulationState& a, const SimulationState& b) {
+  EXPECT_EQ(a.step, b.step);
+  EXPECT_TRUE(same_bits(a.position, b.position)) << "positions differ";
+  EXPECT_TRUE(same_bits(a.velocity, b.velocity)) << "velocities differ";
+  EXPECT_TRUE(same_bits(a.omega, b.omega)) << "angular velocities differ";
+  EXPECT_TRUE(same_bits(a.observations.time, b.observations.time)) << "sample times differ";
+  EXPECT_TRUE(same_bits(a.observations.q, b.observations.q)) << "recorded q(t, z) differs";
+  EXPECT_TRUE(same_bits(a.observations.front, b.observations.front)) << "recorded front differs";
+  EXPECT_TRUE(same_bits(a.observations.kinetic_energy, b.observations.kinetic_energy)) << "recorded energies differ";
+  EXPECT_EQ(state_hash(a), state_hash(b));  // every array, counter and observation
+}
+
+// One uninterrupted reference run, shared by the tests; all its checkpoints kept so tests can
+// seed other run directories with its step-0 checkpoint (the settled bed) and skip settling.
+struct Reference {
+  fs::path dir;
+  SimulationState final_state;
+  double wall_seconds = 0;
+  fs::path step0;
+};
+
+const Reference& reference() {
+  static Reference ref = [] {
+    Reference r;
+    r.dir = fresh_dir("reference-" + std::to_string(getpid()));  // ctest runs each test in its own process
+    const auto t0 = std::chrono::steady_clock::now();
+    const int code = run_to_end(r.dir, kDuration, /*keep=*/1000);
+    r.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (code != 0) throw std::runtime_error("reference worker failed: " + slurp(r.dir / "worker.out"));
+    r.final_state = newest(r.dir);
+    r.step0 = CheckpointStore(r.dir).list().front();
+    return r;
+  }();
+  return ref;
+}
+
+fs::path dir_from_settled_bed(const std::string& name) {
+  const fs::path d = fresh_dir(name);
+  fs::copy_file(reference().step0, d / reference().step0.filename());
+  return d;
+}
+
+}  // namespace
+
+TEST(Worker, UninterruptedRunEndsAtTheRequestedTimeWithSamples) {
+  const Reference& r = reference();
+  const double dt = Simulation(SimulationState(r.final_state)).constants().dt;
+  EXPECT_EQ(r.final_state.step, std::llround(kDuration / dt));
+  // Samples at t = 0, 0.005, ..., 0.06 s: 13 of them.
+  EXPECT_EQ(r.final_state.observations.samples(), 13u);
+  EXPECT_NE(slurp(r.dir / "progress.txt").find("status = done"), std::string::npos);
+}
+
+// Step of the newest checkpoint file in `dir` (temporary files ignored), -1 if none.
+int64_t newest_step(const fs::path& dir) {
+  int64_t best = -1;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() == 26 && name.rfind("checkpoint-", 0) == 0 && name.substr(23) == ".h5")
+      best = std::max<int64_t>(best, std::stoll(name.substr(11, 12)));
+  }
+  return best;
+}
+
+TEST(Worker, KilledAtTenRandomMomentsAndMidCheckpointResumesToIdenticalBits) {
+  const Reference& r = reference();
+  const fs::path d = fresh_dir("killed");
+  // The first process dies while the bed is still settling (no checkpoint exists yet).
+  {
+    e2e::Child c = e2e::spawn(worker_args(d, kDuration), (d / "worker.out").string());
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    kill(c.pid, SIGKILL);
+    EXPECT_EQ(e2e::wait_exit(c), 128 + SIGKILL);
+  }
+  // Then: each process is SIGKILLed at a pseudo-random moment after it has made progress (a
+  // new checkpoint), anywhere within about one checkpoint interval after it; twice, a process
+  // dies in the middle of writing a checkpoint (test-only hook: abort after half the data).
+  // Wall time of one interval: about half of the reference run is settling.
+  const double interval_wall = 0.5 * r.wall_seconds * kCheckpointEvery / kDuration;
+  Rng rng(20261212);
+  int kills = 0, mid_write = 0;
+  for (int attempt = 0; attempt < 60 && kills < 12; ++attempt) {
+    if (attempt == 4 || attempt == 8) {
+      EXPECT_EQ(run_to_end(d, kDuration, 3, {"SEGWAVE_TEST_ABORT_DURING_CHECKPOINT=1"}), 128 + SIGABRT);
+      ++mid_write;
+      continue;
+    }
+    const int64_t before = newest_step(d);
+    e2e::Child c = e2e::spawn(worker_args(d, kDuration), (d / "worker.out").string());
+    int code = 0;
+    bool ended = false;
+    while (!(ended = e2e::wait_exit_for(c, 0.002, code)) && newest_step(d) <= before) {
+    }
+    if (!ended) ended = e2e::wait_exit_for(c, interval_wall * rng.uniform(), code);
+    if (ended) {
+      ASSERT_EQ(code, 0) << slurp(d / "worker.out");
+      break;  // the run finished before this kill
+    }
+    kill(c.pid, SIGKILL);
+    EXPECT_EQ(e2e::wait_exit(c), 128 + SIGKILL);
+    ++kills;
+  }
+  EXPECT_GE(kills, 10);
+  EXPECT_EQ(mid_write, 2);
+  ASSERT_EQ(run_to_end(d, kDuration), 0) << slurp(d / "worker.out");
+  expect_same_run(r.final_state, newest(d));
+}
+
+TEST(Worker, SigintAndSigtermCheckpointAndExitWith128PlusSignal) {
+  const Reference& r = reference();
+  for (int sig : {SIGINT, SIGTERM}) {
+    const fs::path d = dir_from_settled_bed(sig == SIGINT ? "sigint" : "sigterm");
+    e2e::Child c = e2e::spawn(worker_args(d, kDuration), (d / "worker.out").string());
+    std::this_thread::sleep_for(std::chrono::duration<double>(0.4 * r.wall_seconds));
+    kill(c.pid, sig);
+    const int code = e2e::wait_exit(c);
+    if (code == 0) continue;  // finished before the signal arrived: nothing to check
+    EXPECT_EQ(code, 128 + sig);
+    EXPECT_NE(slurp(d / "progress.txt").find("status = interrupted"), std::string::npos);
+    EXPECT_NE(slurp(d / "run.log").find("interrupted"), std::string::npos);
+    ASSERT_EQ(run_to_end(d, kDuration), 0) << slurp(d / "worker.out");
+    expect_same_run(r.final_state, newest(d));
+  }
+}
+
+TEST(Worker, ContinuationAcrossProcessesIsExactAtARebuildStepAndRightAfter) {
+  const Reference& r = reference();
+  // Find the first neighbour-list rebuild after t = 0 by replaying the settled bed in-process.
+  std::vector<std::string> warnings;
+  Simulation probe(read_checkpoint(r.step0));
+  const double dt = probe.constants().dt;
+  const int64_t builds0 = probe.state().neighbor_builds;
+  while (probe.state().neighbor_builds == builds0) probe.step();
+  const int64_t rebuild_step = probe.state().step;
+  ASSERT_LT(rebuild_step, std::llround(kDuration / dt));
+  for (int64_t split : {rebuild_step, rebuild_step + 1, static_cast<int64_t>(std::llround(0.5 * kDuration / dt)) + 7}) {
+    const fs::path d = dir_from_settled_bed("split-" + std::to_string(split));
+    // A first process stops exactly after step `split` (its duration ends there) ...
+    ASSERT_EQ(run_to_end(d, (static_cast<double>(split) + 0.25) * dt), 0) << slurp(d / "worker.out");
+    ASSERT_EQ(newest(d).step, split);
+    // ... and a second, new process continues to the end.
+    ASSERT_EQ(run_to_end(d, kDuration), 0) << slurp(d / "worker.out");
+    expect_same_run(r.final_state, newest(d));
+  }
+}
+
+TEST(Worker, DamagedNewestCheckpointIsReportedAndThePreviousOneUsed) {
+  const Reference& r = reference();
+  const fs::path d = dir_from_settled_bed("damaged");
+  ASSERT_EQ(run_to_end(d, 0.5 * kDuration), 0);
+  const std::vector<fs::path> files = CheckpointStore(d).list();
+  ASSERT_GE(files.size(), 2u);
+  fs::resize_file(files.back(), fs::file_size(files.back()) / 2);  // truncated, as by a full disk
+  ASSERT_EQ(run_to_end(d, kDuration), 0) << slurp(d / "worker.out");
+  EXPECT_NE(slurp(d / "run.log").find("damaged"), std::string::npos) << slurp(d / "run.log");
+  expect_same_run(r.final_state, newest(d));
+}
+
+TEST(Worker, CheckpointOfAnotherRunIsRefusedAndLeftAlone) {
+  const Reference& r = reference();
+  const fs::path d = fs::path(SEGWAVE_TEST_TMP) / "e2e" / "other-run";
+  fs::remove_all(d);
+  fs::create_directories(d);
+  SimulationParams other = tiny_drum();
+  other.drum.omega = 3.0;
+  std::ofstream(d / "params.txt") << canonical_text(other);
+  fs::copy_file(r.step0, d / r.step0.filename());
+  const auto before = fs::file_size(d / r.step0.filename());
+  EXPECT_EQ(run_to_end(d, kDuration), 2);
+  EXPECT_NE(slurp(d / "worker.out").find(params_hash(tiny_drum())), std::string::npos) << slurp(d / "worker.out");
+  EXPECT_EQ(fs::file_size(d / r.step0.filename()), before);
+  EXPECT_EQ(CheckpointStore(d).list().size(), 1u);
+}
