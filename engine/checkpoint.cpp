@@ -684,7 +684,8 @@ void write_checkpoint(const fs::path& path, const SimulationState& state) {
   }
 }
 
-SimulationState read_checkpoint(const fs::path& path, const std::optional<std::string>& expected_params_hash) {
+SimulationState read_checkpoint(const fs::path& path, const std::optional<std::string>& expected_params_hash,
+                                CheckpointInfo* info) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw CheckpointError(prefix(path) + "no such file");
   if (!fs::is_regular_file(path, ec)) throw CheckpointError(prefix(path) + "not a regular file");
@@ -741,6 +742,7 @@ SimulationState read_checkpoint(const fs::path& path, const std::optional<std::s
   if (expected_params_hash && *expected_params_hash != h.params_hash)
     throw CheckpointMismatch(prefix(path) + "belongs to another run: its parameter hash is " + h.params_hash +
                              ", this run's is " + *expected_params_hash);
+  if (info) *info = {h.engine_version, h.git_commit, h.build_flags, h.params_hash};
   return s;
 }
 
@@ -784,11 +786,12 @@ fs::path CheckpointStore::write(const SimulationState& state) {
 }
 
 std::optional<SimulationState> CheckpointStore::load_newest(const std::string& expected_params_hash,
-                                                            std::vector<std::string>& warnings) const {
+                                                            std::vector<std::string>& warnings,
+                                                            CheckpointInfo* info) const {
   const std::vector<fs::path> files = list();
   for (std::size_t k = files.size(); k-- > 0;) {
     try {
-      return read_checkpoint(files[k], expected_params_hash);
+      return read_checkpoint(files[k], expected_params_hash, info);
     } catch (const CheckpointError& e) {
       std::string reason = e.what();
       const std::string pre = prefix(files[k]);

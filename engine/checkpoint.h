@@ -35,10 +35,17 @@ class CheckpointMismatch : public std::runtime_error {
 // either the old file or the complete new one. Throws CheckpointError on I/O failure.
 void write_checkpoint(const std::filesystem::path& path, const SimulationState& state);
 
+// What a checkpoint records about the engine that wrote it.
+struct CheckpointInfo {
+  std::string engine_version, git_commit, build_flags, params_hash;
+};
+
 // Reads and verifies (format version, checksum over the restart data). If
 // `expected_params_hash` is given, a checkpoint of other parameters throws CheckpointMismatch.
+// `info`, if given, receives the writer's engine version and build.
 SimulationState read_checkpoint(const std::filesystem::path& path,
-                                const std::optional<std::string>& expected_params_hash = std::nullopt);
+                                const std::optional<std::string>& expected_params_hash = std::nullopt,
+                                CheckpointInfo* info = nullptr);
 
 // The checkpoints of one run directory: files named checkpoint-<step, 12 digits>.h5.
 class CheckpointStore {
@@ -52,7 +59,8 @@ class CheckpointStore {
   // `warnings` (name and reason) and skipped; a mismatching one (another run) throws
   // CheckpointMismatch. nullopt when none is usable.
   std::optional<SimulationState> load_newest(const std::string& expected_params_hash,
-                                             std::vector<std::string>& warnings) const;
+                                             std::vector<std::string>& warnings,
+                                             CheckpointInfo* info = nullptr) const;
 
   // Existing checkpoint files, oldest first (leftover temporary files are not listed).
   std::vector<std::filesystem::path> list() const;

@@ -96,8 +96,18 @@ int run_worker(const WorkerOptions& o) {
   const auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
 
   std::vector<std::string> warnings;
-  std::optional<SimulationState> resumed = store.load_newest(hash, warnings);
+  CheckpointInfo written_by;
+  std::optional<SimulationState> resumed = store.load_newest(hash, warnings, &written_by);
   for (const auto& w : warnings) log.line("warning: " + w);
+  if (resumed && written_by.engine_version != engine_version()) {
+    const std::string msg = "run " + hash + " was checkpointed by segwave " + written_by.engine_version + " (" +
+                            written_by.git_commit + "), this is segwave " + engine_version() + " (" +
+                            engine_git_commit() + ")";
+    if (!o.allow_version_change)
+      throw std::invalid_argument(msg + ": resuming under another engine version is refused "
+                                  "(--allow-version-change to resume anyway; results may then differ in the last bits)");
+    log.line("warning: " + msg + "; resuming anyway (--allow-version-change)");
+  }
   std::optional<Simulation> sim;
   if (resumed) {
     resumed->params.numerics.threads = o.threads;
