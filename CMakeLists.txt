@@ -15,6 +15,7 @@ add_compile_options(-Wall -Wextra -ffp-contract=off -fno-fast-math -fno-math-err
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
+find_package(tomlplusplus 3.3 REQUIRED)
 # FindHDF5 probes the C wrapper compiler (h5cc) with a C test program: it needs C enabled.
 enable_language(C)
 find_package(HDF5 1.10 REQUIRED COMPONENTS C)

@@ -5,9 +5,10 @@ add_library(segwave_study
   cmd_bench.cpp
   cmd_worker.cpp
   worker.cpp
+  sweep.cpp
 )
 target_include_directories(segwave_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(segwave_study PUBLIC segwave_engine Boost::program_options)
+target_link_libraries(segwave_study PUBLIC segwave_engine Boost::program_options PRIVATE tomlplusplus::tomlplusplus)
 
 add_executable(study main.cpp)
 target_link_libraries(study PRIVATE segwave_study)

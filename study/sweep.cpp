@@ -1,0 +1,1050 @@
+#include "sweep.h"
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "simulation.h"
+
+namespace segwave {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// ---------------------------------------------------------------------------------------------
+// The schema: every key a sweep file accepts, with its canonical parameter key (engine/params.cpp)
+// where it is a parameter of the run, its TOML type and what is allowed.
+
+enum class Kind { real, int32, int64, uint64, boolean, integrator, string, sweep };
+
+struct KeySpec {
+  const char* path;       // dotted key in the sweep file
+  const char* canonical;  // canonical parameter key; "" for a study or run setting
+  Kind kind;
+  const char* allowed;  // what is allowed, with the unit
+};
+
+constexpr const char* kTables[] = {"study", "drum", "particles", "contact", "numerics", "run", "analysis", "sweep"};
+
+// Ranges of the parameters are checked by the engine's validate(); these texts repeat them for
+// messages about wrong types. Settings (canonical "") are range-checked here.
+const KeySpec kKeys[] = {
+    {"study.name", "", Kind::string, "a non-empty name without '/' (default: the sweep file's name without extension)"},
+    {"study.output", "", Kind::string,
+     "a directory, relative to the sweep file's directory (default: \"<name>-results\")"},
+    {"study.jobs", "", Kind::int32, "an integer in [1, 1024]"},
+    {"study.threads", "", Kind::int32, "an integer in [0, 1024] (0 = OpenMP default)"},
+    {"drum.radius", "drum.radius", Kind::real, "a number > 0 [m]"},
+    {"drum.length", "drum.length", Kind::real, "a number > 0 [m]"},
+    {"drum.omega", "drum.omega", Kind::real, "a number with |omega| <= 1000 [rad/s]"},
+    {"drum.gravity", "drum.gravity", Kind::real, "a number >= 0 [m/s^2]"},
+    {"particles.small_diameter", "scene.small.diameter", Kind::real,
+     "a number > 0, < drum.radius and < drum.length / 2 [m]"},
+    {"particles.large_diameter", "scene.large.diameter", Kind::real,
+     "a number > 0, < drum.radius and < drum.length / 2 [m]"},
+    {"particles.large_density", "scene.large.density", Kind::real, "a number > 0 [kg/m^3]"},
+    {"particles.n_total", "scene.n_total", Kind::int64, "an integer >= 0 (0 = from fill_fraction)"},
+    {"particles.n_small", "scene.n_small", Kind::int64, "an integer >= 0"},
+    {"particles.n_large", "scene.n_large", Kind::int64, "an integer >= 0"},
+    {"particles.fill_fraction", "scene.fill_fraction", Kind::real, "a number in (0, 1)"},
+    {"particles.solid_fraction", "scene.solid_fraction", Kind::real, "a number in (0, 0.74]"},
+    {"particles.seed", "scene.seed", Kind::uint64, "an integer >= 0"},
+    {"particles.settle_ke_fraction", "scene.settle_ke_fraction", Kind::real, "a number > 0"},
+    {"particles.settle_max_time", "scene.settle_max_time", Kind::real, "a number > 0 [s]"},
+    {"contact.k_n", "contact.k_n", Kind::real, "a number > 0 [N/m]"},
+    {"contact.restitution_pp", "contact.restitution_pp", Kind::real, "a number in (0, 1]"},
+    {"contact.restitution_pw", "contact.restitution_pw", Kind::real, "a number in (0, 1]"},
+    {"contact.mu_pp", "contact.mu_pp", Kind::real, "a number >= 0"},
+    {"contact.mu_pw", "contact.mu_pw", Kind::real, "a number >= 0"},
+    {"contact.k_s_ratio", "contact.k_s_ratio", Kind::real, "a number > 0"},
+    {"contact.gamma_s_ratio", "contact.gamma_s_ratio", Kind::real, "a number >= 0"},
+    {"contact.clip_attraction", "contact.clip_attraction", Kind::boolean, "true or false"},
+    {"numerics.dt", "numerics.dt", Kind::real, "a number >= 0 [s] (0 = t_c,min / steps_per_contact)"},
+    {"numerics.steps_per_contact", "numerics.steps_per_contact", Kind::real, "a number >= 1"},
+    {"numerics.stiffness_scale", "numerics.stiffness_scale", Kind::real, "a number > 0"},
+    {"numerics.integrator", "numerics.integrator", Kind::integrator, "\"velocity_verlet\" or \"symplectic_euler\""},
+    {"numerics.skin", "numerics.skin", Kind::real, "a number >= 0 [m] (0 = 0.1 * smallest diameter)"},
+    {"numerics.allow_unstable_dt", "numerics.allow_unstable_dt", Kind::boolean, "true or false"},
+    {"numerics.blowup_overlap_fraction", "numerics.blowup_overlap_fraction", Kind::real, "a number in (0, 1]"},
+    {"run.duration", "", Kind::real, "a number > 0 [s]"},
+    {"run.sample_interval", "observe.sample_interval", Kind::real, "a number > 0 [s]"},
+    {"run.checkpoint_interval", "", Kind::real, "a number >= 0 [s] (0 = off)"},
+    {"run.checkpoint_wall", "", Kind::real, "a number >= 0 [s] (0 = off)"},
+    {"run.keep", "", Kind::int32, "an integer in [1, 1000]"},
+    {"run.plateau_start", "", Kind::real, "a number in [0, plateau_end) [s]"},
+    {"run.plateau_end", "", Kind::real, "a number in (plateau_start, duration] [s]"},
+    {"analysis.slice_width", "observe.segregation.slice_width", Kind::real, "a number in (0, drum.length] [m]"},
+    {"analysis.rings", "observe.segregation.rings", Kind::int32, "an integer in [1, 1000]"},
+    {"analysis.min_species_count", "observe.segregation.min_species_count", Kind::int32, "an integer >= 1"},
+    {"analysis.front_threshold", "observe.front.threshold", Kind::real, "a number in (0, 1)"},
+    {"analysis.penetration_fraction", "observe.front.penetration_fraction", Kind::real, "a number in (0, 1)"},
+    {"sweep.density_ratio", "", Kind::sweep,
+     "a list of numbers > 0 (e.g. [0.5, 2]), { start = , stop = , step = } or { start = , stop = , count = }"},
+    {"sweep.replicas", "", Kind::sweep, "an integer in [1, 10000]"},
+    {"sweep.axes", "", Kind::sweep,
+     "a table of \"parameter\" = [values] (e.g. \"numerics.stiffness_scale\" = [0.5, 1])"},
+};
+
+constexpr int kMaxReplicas = 10000;
+constexpr std::size_t kMaxValuesPerAxis = 10000;
+constexpr std::size_t kMaxRuns = 100000;
+constexpr std::size_t kMaxReportedErrors = 20;
+
+const KeySpec* find_key(std::string_view path) {
+  for (const KeySpec& k : kKeys)
+    if (path == k.path) return &k;
+  return nullptr;
+}
+
+const KeySpec* find_canonical(std::string_view canonical) {
+  for (const KeySpec& k : kKeys)
+    if (*k.canonical && canonical == k.canonical) return &k;
+  return nullptr;
+}
+
+bool is_table_name(std::string_view name) {
+  return std::find(std::begin(kTables), std::end(kTables), name) != std::end(kTables);
+}
+
+std::string_view table_of(std::string_view path) { return path.substr(0, path.find('.')); }
+std::string_view leaf_of(std::string_view path) {
+  const std::size_t dot = path.rfind('.');
+  return dot == std::string_view::npos ? path : path.substr(dot + 1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Formatting.
+
+std::string show(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest text that reads back exactly
+  return std::string(buf, r.ptr);
+}
+
+// Four significant digits, for derived quantities (time steps, stability numbers).
+std::string brief(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
+std::string text17(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// Rounds to 12 significant digits, so that a range's start + k * step reads as written (0.3, not
+// 0.30000000000000004) and equals the same value in a list.
+double round12(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.12g", v);
+  return std::strtod(buf, nullptr);
+}
+
+std::string type_name(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a float";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::date:
+      return "a date";
+    case toml::node_type::time:
+      return "a time";
+    case toml::node_type::date_time:
+      return "a date-time";
+    default:
+      return "nothing";
+  }
+}
+
+std::string show(const toml::node& n) {
+  if (const auto* s = n.as_string()) return "\"" + s->get() + "\"";
+  if (const auto* i = n.as_integer()) return std::to_string(i->get());
+  if (const auto* f = n.as_floating_point()) return show(f->get());
+  if (const auto* b = n.as_boolean()) return b->get() ? "true" : "false";
+  std::string out;
+  if (const auto* a = n.as_array()) {
+    out = "[";
+    for (std::size_t i = 0; i < a->size(); ++i) out += (i ? ", " : "") + show(*a->get(i));
+    out += "]";
+  } else if (const auto* t = n.as_table()) {
+    // In the order written (a table iterates by key).
+    std::vector<std::pair<toml::source_position, std::string>> entries;
+    for (auto&& [k, v] : *t) entries.emplace_back(k.source().begin, std::string(k.str()) + " = " + show(v));
+    std::sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    out = "{";
+    for (std::size_t i = 0; i < entries.size(); ++i) out += (i ? ", " : " ") + entries[i].second;
+    out += " }";
+  } else {
+    std::ostringstream os;
+    if (const auto* d = n.as_date())
+      os << *d;
+    else if (const auto* tm = n.as_time())
+      os << *tm;
+    else if (const auto* dt = n.as_date_time())
+      os << *dt;
+    out = os.str();
+  }
+  if (out.size() > 80) out = out.substr(0, 77) + "...";
+  return out;
+}
+
+// Optimal string alignment distance (Levenshtein plus adjacent transpositions).
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  const std::size_t n = a.size(), m = b.size();
+  std::vector<std::vector<std::size_t>> d(n + 1, std::vector<std::size_t>(m + 1));
+  for (std::size_t i = 0; i <= n; ++i) d[i][0] = i;
+  for (std::size_t j = 0; j <= m; ++j) d[0][j] = j;
+  for (std::size_t i = 1; i <= n; ++i)
+    for (std::size_t j = 1; j <= m; ++j) {
+      const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+    }
+  return d[n][m];
+}
+
+// The candidate nearest to `path` (by the whole dotted path, or by the last part when the key
+// sits in the wrong table), or "" when none is close.
+std::string nearest(std::string_view path, const std::vector<std::string>& candidates) {
+  const std::string_view leaf = leaf_of(path);
+  std::size_t best = std::numeric_limits<std::size_t>::max();
+  std::string best_name;
+  for (const std::string& c : candidates) {
+    std::size_t score = edit_distance(path, c);
+    if (c.find('.') != std::string::npos) {
+      const std::size_t other_table = table_of(c) == table_of(path) && path.find('.') != std::string_view::npos ? 0 : 1;
+      score = std::min(score, edit_distance(leaf, leaf_of(c)) + other_table);
+    }
+    if (score < best) {
+      best = score;
+      best_name = c;
+    }
+  }
+  const std::size_t tolerance = std::max<std::size_t>(2, leaf.size() / 3);
+  return best <= tolerance ? best_name : "";
+}
+
+std::string join(const std::vector<std::string>& items, const std::string& sep) {
+  std::string out;
+  for (std::size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
+  return out;
+}
+
+// Keys people try that are spelt right but live elsewhere.
+std::optional<std::string> moved_key_hint(std::string_view path) {
+  static const std::map<std::string, std::string, std::less<>> hints = {
+      {"particles.small_density",
+       "the small particles' density is sweep.density_ratio * particles.large_density: set [sweep] density_ratio"},
+      {"particles.density",
+       "set particles.large_density, and the small particles' density through [sweep] density_ratio"},
+      {"particles.density_ratio", "the density ratio is swept: set [sweep] density_ratio"},
+      {"numerics.threads", "threads never change results: set [study] threads or pass --threads"},
+      {"sweep.seed", "seeds follow from particles.seed and [sweep] replicas (replica r runs seed + r)"},
+      {"sweep.seeds", "seeds follow from particles.seed and [sweep] replicas (replica r runs seed + r)"},
+  };
+  const auto it = hints.find(path);
+  if (it == hints.end()) return std::nullopt;
+  return it->second;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+struct Place {
+  uint32_t line = 0, column = 0;  // 0 = not from a place in the file
+};
+Place place_of(const toml::source_region& r) { return {r.begin.line, r.begin.column}; }
+
+// A value the file sets, and where.
+struct Setting {
+  const toml::node* node = nullptr;
+  Place where;
+};
+
+using AxisValues = std::vector<std::pair<std::string, double>>;  // one run's axis values
+
+struct Axis {
+  std::string canonical;  // canonical parameter key
+  std::string written;    // the key as written in the file
+  bool integer = false;
+  std::vector<double> values;  // sorted
+  Place where;                 // the axis key
+};
+
+class Loader {
+ public:
+  explicit Loader(const fs::path& file) : file_(file), display_(file.string()) {}
+
+  Sweep load();
+
+ private:
+  std::string at(Place p) const {
+    if (p.line == 0) return display_ + ": ";
+    return display_ + ":" + std::to_string(p.line) + ":" + std::to_string(p.column) + ": ";
+  }
+  [[noreturn]] void fail(Place p, const std::string& message) const { throw SweepError(at(p) + message); }
+  // Collects an error of the file's structure (unknown key, wrong type), reported all together.
+  void error(Place p, const std::string& message) { errors_.emplace_back(p, message); }
+  void throw_collected() const;
+
+  std::string read_text() const;
+  void walk(const toml::table& root);
+  void walk_table(const std::string& table, const toml::table& t);
+  void unknown_key(Place p, const std::string& path, bool is_table);
+  bool check_type(const KeySpec& spec, const toml::node& v);
+
+  std::optional<double> number(const std::string& path) const;
+  std::optional<int64_t> integer(const std::string& path) const;
+  std::optional<std::string> string(const std::string& path) const;
+  Place where(const std::string& path) const {
+    const auto it = settings_.find(path);
+    return it == settings_.end() ? Place{} : it->second.where;
+  }
+
+  std::vector<double> read_values(const std::string& path, const toml::node& n, bool integer, bool positive = false);
+  std::vector<double> read_range(const std::string& path, const toml::table& t, bool integer);
+  void read_axes(const toml::table& axes, const std::string& prefix);
+  void add_axis(const std::string& written, const toml::node& values, Place key_place);
+
+  void read_study(Sweep& s) const;
+  void read_run_settings(Sweep& s) const;
+  std::vector<double> read_ratios();
+  int read_replicas() const;
+  std::map<std::string, std::string> base_parameters() const;
+  void expand(Sweep& s);
+  [[noreturn]] void fail_validation(const std::string& message, const AxisValues& axes) const;
+  void check_stability(const SimulationParams& p, const AxisValues& axes) const;
+  void check_grid_point(const Sweep& s, const SimulationParams& p, const AxisValues& axes) const;
+  Place place_of_canonical(const std::string& canonical, bool& from_axis) const;
+
+  fs::path file_;
+  std::string display_;
+  std::vector<std::pair<Place, std::string>> errors_;
+  std::map<std::string, Setting> settings_;  // by sweep-file path (sweep.* excluded)
+  const toml::node* density_ratio_ = nullptr;
+  Place sweep_table_;
+  bool has_sweep_table_ = false;
+  const toml::node* replicas_ = nullptr;
+  std::vector<Axis> axes_;
+};
+
+void Loader::throw_collected() const {
+  if (errors_.empty()) return;
+  std::vector<std::pair<Place, std::string>> sorted = errors_;
+  std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) {
+    return std::pair(a.first.line, a.first.column) < std::pair(b.first.line, b.first.column);
+  });
+  std::string message;
+  for (std::size_t i = 0; i < sorted.size() && i < kMaxReportedErrors; ++i) {
+    if (i) message += '\n';
+    message += at(sorted[i].first);
+    message += sorted[i].second;
+  }
+  if (sorted.size() > kMaxReportedErrors)
+    message += "\n" + display_ + ": ... and " + std::to_string(sorted.size() - kMaxReportedErrors) + " more errors";
+  throw SweepError(message);
+}
+
+std::string Loader::read_text() const {
+  std::error_code ec;
+  const fs::file_status st = fs::status(file_, ec);
+  if (ec || !fs::exists(st)) {
+    const std::string why = ec && ec != std::errc::no_such_file_or_directory ? ec.message() : "no such file";
+    throw SweepError(display_ + ": cannot read the sweep file: " + why +
+                     "; expected a TOML sweep file (docs/sweep-files.md)");
+  }
+  if (fs::is_directory(st))
+    throw SweepError(display_ + ": is a directory, not a sweep file; expected a TOML sweep file (docs/sweep-files.md)");
+  if (!fs::is_regular_file(st))
+    throw SweepError(display_ + ": is not a regular file; expected a TOML sweep file (docs/sweep-files.md)");
+  std::ifstream in(file_, std::ios::binary);
+  if (!in) throw SweepError(display_ + ": cannot read the sweep file: " + std::strerror(errno));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw SweepError(display_ + ": cannot read the sweep file: read error");
+  return text.str();
+}
+
+void Loader::unknown_key(Place p, const std::string& path, bool is_table) {
+  if (const auto hint = moved_key_hint(path)) {
+    error(p, "unknown key " + path + ": " + *hint);
+    return;
+  }
+  const std::string_view table = table_of(path);
+  const bool top_level = path.find('.') == std::string::npos;
+  std::vector<std::string> candidates;
+  if (top_level && is_table) {
+    for (const char* t : kTables) candidates.emplace_back(t);
+    const std::string near = nearest(path, candidates);
+    std::vector<std::string> tables;
+    for (const char* t : kTables) tables.push_back(std::string("[") + t + "]");
+    error(p, "unknown table [" + path + "]" + (near.empty() ? "" : "; did you mean [" + near + "]?") +
+                 " (allowed tables: " + join(tables, ", ") + ")");
+    return;
+  }
+  for (const KeySpec& k : kKeys) candidates.emplace_back(k.path);
+  const std::string near = nearest(path, candidates);
+  std::string allowed;
+  if (top_level) {
+    std::vector<std::string> tables;
+    for (const char* t : kTables) tables.push_back(std::string("[") + t + "]");
+    allowed = "every key belongs to one of the tables " + join(tables, ", ");
+  } else {
+    std::vector<std::string> keys;
+    for (const KeySpec& k : kKeys)
+      if (table_of(k.path) == table) keys.emplace_back(leaf_of(k.path));
+    allowed = "keys of [" + std::string(table) + "]: " + join(keys, ", ");
+  }
+  error(p, std::string(top_level ? "unknown top-level key " : "unknown key ") + path +
+               (near.empty() ? "" : "; did you mean " + near + "?") + " (" + allowed + ")");
+}
+
+bool Loader::check_type(const KeySpec& spec, const toml::node& v) {
+  const Place p = place_of(v.source());
+  const std::string head = std::string(spec.path) + " = " + show(v) + ": ";
+  const auto wrong = [&] {
+    error(p, head + "wrong type (" + type_name(v) + "); allowed: " + spec.allowed);
+    return false;
+  };
+  switch (spec.kind) {
+    case Kind::real:
+      if (v.is_integer()) return true;
+      if (!v.is_floating_point()) return wrong();
+      if (!std::isfinite(v.as_floating_point()->get())) {
+        error(p, head + "not a finite number; allowed: " + spec.allowed);
+        return false;
+      }
+      return true;
+    case Kind::int32:
+    case Kind::int64:
+    case Kind::uint64: {
+      if (!v.is_integer()) return wrong();
+      const int64_t i = v.as_integer()->get();
+      if ((spec.kind == Kind::int32 && (i < std::numeric_limits<int>::min() || i > std::numeric_limits<int>::max())) ||
+          (spec.kind == Kind::uint64 && i < 0)) {
+        error(p, head + "out of range; allowed: " + spec.allowed);
+        return false;
+      }
+      return true;
+    }
+    case Kind::boolean:
+      return v.is_boolean() ? true : wrong();
+    case Kind::string:
+      return v.is_string() ? true : wrong();
+    case Kind::integrator:
+      if (!v.is_string()) return wrong();
+      try {
+        integrator_from_name(v.as_string()->get());
+      } catch (const std::invalid_argument&) {
+        error(p, head + "unknown integrator; allowed: " + spec.allowed);
+        return false;
+      }
+      return true;
+    case Kind::sweep:
+      return true;
+  }
+  return true;
+}
+
+void Loader::walk_table(const std::string& table, const toml::table& t) {
+  for (auto&& [k, v] : t) {
+    const std::string path = table + "." + std::string(k.str());
+    const KeySpec* spec = find_key(path);
+    if (!spec) {
+      unknown_key(place_of(k.source()), path, false);
+      continue;
+    }
+    if (spec->kind == Kind::sweep) {
+      if (path == "sweep.density_ratio")
+        density_ratio_ = &v;
+      else if (path == "sweep.replicas")
+        replicas_ = &v;
+      else if (const auto* axes = v.as_table())
+        read_axes(*axes, "");
+      else
+        error(place_of(v.source()),
+              path + " = " + show(v) + ": wrong type (" + type_name(v) + "); allowed: " + spec->allowed);
+      continue;
+    }
+    if (check_type(*spec, v)) settings_[path] = Setting{&v, place_of(v.source())};
+  }
+}
+
+void Loader::walk(const toml::table& root) {
+  for (auto&& [k, v] : root) {
+    const std::string name(k.str());
+    if (!is_table_name(name)) {
+      unknown_key(place_of(k.source()), name, v.is_table());
+      continue;
+    }
+    const toml::table* t = v.as_table();
+    if (!t) {
+      error(place_of(v.source()),
+            name + " = " + show(v) + ": wrong type (" + type_name(v) + "); allowed: a table [" + name + "]");
+      continue;
+    }
+    if (name == "sweep") {
+      has_sweep_table_ = true;
+      sweep_table_ = place_of(t->source());
+    }
+    walk_table(name, *t);
+  }
+}
+
+std::optional<double> Loader::number(const std::string& path) const {
+  const auto it = settings_.find(path);
+  if (it == settings_.end()) return std::nullopt;
+  if (const auto* i = it->second.node->as_integer()) return static_cast<double>(i->get());
+  return it->second.node->as_floating_point()->get();
+}
+std::optional<int64_t> Loader::integer(const std::string& path) const {
+  const auto it = settings_.find(path);
+  if (it == settings_.end()) return std::nullopt;
+  return it->second.node->as_integer()->get();
+}
+std::optional<std::string> Loader::string(const std::string& path) const {
+  const auto it = settings_.find(path);
+  if (it == settings_.end()) return std::nullopt;
+  return it->second.node->as_string()->get();
+}
+
+// A number, a list of numbers or a range table; values sorted, without duplicates.
+std::vector<double> Loader::read_values(const std::string& path, const toml::node& n, bool integer, bool positive) {
+  const Place p = place_of(n.source());
+  const std::string kind = integer ? "integers" : "numbers";
+  const std::string allowed =
+      "a list of " + kind + " (e.g. [1, 2]), { start = , stop = , step = } or { start = , stop = , count = }";
+  std::vector<std::pair<double, Place>> values;
+  const auto element = [&](const toml::node& e, const std::string& where) {
+    const Place ep = place_of(e.source());
+    if (e.is_integer()) {
+      values.emplace_back(static_cast<double>(e.as_integer()->get()), ep);
+    } else if (e.is_floating_point() && !integer) {
+      const double v = e.as_floating_point()->get();
+      if (!std::isfinite(v)) {
+        error(ep, path + where + " = " + show(e) + ": not a finite number; allowed: " + allowed);
+        return;
+      }
+      values.emplace_back(v, ep);
+    } else {
+      error(ep, path + where + " = " + show(e) + ": wrong type (" + type_name(e) + "); allowed: " + allowed);
+    }
+  };
+  if (const auto* a = n.as_array()) {
+    if (a->empty()) {
+      error(p, path + " = []: empty list; allowed: " + allowed);
+      return {};
+    }
+    for (std::size_t i = 0; i < a->size(); ++i) element(*a->get(i), "[" + std::to_string(i) + "]");
+  } else if (const auto* t = n.as_table()) {
+    for (double v : read_range(path, *t, integer)) values.emplace_back(v, p);
+  } else {
+    element(n, "");
+  }
+  if (values.size() > kMaxValuesPerAxis) {
+    error(p, path + ": " + std::to_string(values.size()) + " values; allowed: at most " +
+                 std::to_string(kMaxValuesPerAxis));
+    return {};
+  }
+  if (positive)
+    for (const auto& [v, vp] : values)
+      if (!(v > 0)) {
+        error(vp, path + ": the value " + show(v) + " is out of range; allowed: numbers > 0");
+        return {};
+      }
+  std::stable_sort(values.begin(), values.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<double> out;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i > 0 && values[i].first == values[i - 1].first) {
+      error(values[i].second, path + ": the value " + show(values[i].first) +
+                                  " appears twice; allowed: each value once (each would be the same run)");
+      continue;
+    }
+    out.push_back(values[i].first);
+  }
+  return out;
+}
+
+// { start, stop, step }: start + k * step for k = 0, 1, ... up to stop (included when it is
+// reached within 1e-9 of a step). { start, stop, count }: count values, both ends included.
+// Every value is rounded to 12 significant digits.
+std::vector<double> Loader::read_range(const std::string& path, const toml::table& t, bool integer) {
+  const Place p = place_of(t.source());
+  const std::string allowed =
+      "{ start = , stop = , step = } with step > 0, or { start = , stop = , count = } with count >= 1";
+  std::optional<double> start, stop, step;
+  std::optional<int64_t> count;
+  bool ok = true;
+  for (auto&& [k, v] : t) {
+    const std::string name(k.str());
+    const std::string full = path + "." + name;
+    if (name != "start" && name != "stop" && name != "step" && name != "count") {
+      const std::string near = nearest(name, {"start", "stop", "step", "count"});
+      error(place_of(k.source()), "unknown key " + full +
+                                      (near.empty() ? "" : "; did you mean " + path + "." + near + "?") +
+                                      " (a range has the keys start, stop and step or count)");
+      ok = false;
+      continue;
+    }
+    const Place vp = place_of(v.source());
+    if (name == "count") {
+      if (!v.is_integer() || v.as_integer()->get() < 1 || v.as_integer()->get() > int64_t(kMaxValuesPerAxis)) {
+        error(vp, full + " = " + show(v) + ": allowed: an integer in [1, " + std::to_string(kMaxValuesPerAxis) + "]");
+        ok = false;
+        continue;
+      }
+      count = v.as_integer()->get();
+      continue;
+    }
+    double x;
+    if (v.is_integer()) {
+      x = static_cast<double>(v.as_integer()->get());
+    } else if (v.is_floating_point() && !integer && std::isfinite(v.as_floating_point()->get())) {
+      x = v.as_floating_point()->get();
+    } else {
+      error(vp, full + " = " + show(v) + ": wrong type (" + type_name(v) +
+                    "); allowed: " + (integer ? "an integer" : "a finite number"));
+      ok = false;
+      continue;
+    }
+    (name == "start" ? start : name == "stop" ? stop : step) = x;
+  }
+  if (!ok) return {};
+  if (!start || !stop || step.has_value() == count.has_value()) {
+    error(p, path + " = " + show(t) + ": incomplete range; allowed: " + allowed);
+    return {};
+  }
+  if (*stop < *start) {
+    error(p, path + " = " + show(t) + ": stop < start; allowed: stop >= start");
+    return {};
+  }
+  std::vector<double> out;
+  if (step) {
+    if (!(*step > 0)) {
+      error(p, path + " = " + show(t) + ": step must be > 0");
+      return {};
+    }
+    const double span = (*stop - *start) / *step;
+    if (!(span < double(kMaxValuesPerAxis))) {
+      error(p, path + " = " + show(t) + ": more than " + std::to_string(kMaxValuesPerAxis) +
+                   " values; allowed: at most " + std::to_string(kMaxValuesPerAxis));
+      return {};
+    }
+    const int64_t last = static_cast<int64_t>(std::floor(span + 1e-9));
+    for (int64_t k = 0; k <= last; ++k) out.push_back(round12(*start + static_cast<double>(k) * *step));
+  } else {
+    if (*count == 1 && *start != *stop) {
+      error(p, path + " = " + show(t) + ": count = 1 needs start = stop; allowed: count >= 2, or start = stop");
+      return {};
+    }
+    for (int64_t k = 0; k < *count; ++k) {
+      const double v = k == *count - 1
+                           ? *stop
+                           : *start + (*stop - *start) * static_cast<double>(k) / static_cast<double>(*count - 1);
+      out.push_back(round12(v));
+    }
+    if (integer)
+      for (double v : out)
+        if (v != std::floor(v)) {
+          error(p, path + " = " + show(t) + ": gives the non-integer value " + show(v) + "; allowed: integer values");
+          return {};
+        }
+  }
+  return out;
+}
+
+// [sweep.axes] entries: "numerics.stiffness_scale" = [...] (quoted), or dotted keys, which TOML
+// reads as nested tables.
+void Loader::read_axes(const toml::table& axes, const std::string& prefix) {
+  for (auto&& [k, v] : axes) {
+    const std::string name = prefix + std::string(k.str());
+    const toml::table* t = v.as_table();
+    const bool range =
+        t && (t->contains("start") || t->contains("stop") || t->contains("step") || t->contains("count"));
+    const bool known = find_key(name) || find_canonical(name);
+    if (t && !range && !known)
+      read_axes(*t, name + ".");
+    else
+      add_axis(name, v, place_of(k.source()));
+  }
+}
+
+void Loader::add_axis(const std::string& written, const toml::node& values, Place key_place) {
+  const std::string path = "sweep.axes.\"" + written + "\"";
+  const KeySpec* spec = find_canonical(written);
+  if (!spec) spec = find_key(written);
+  const std::string axis_help =
+      "allowed: a numeric parameter by its canonical or sweep-file key, e.g. "
+      "\"numerics.stiffness_scale\" or \"drum.omega\" (docs/sweep-files.md)";
+  if (!spec) {
+    std::vector<std::string> candidates;
+    for (const KeySpec& k : kKeys)
+      if (*k.canonical && (k.kind == Kind::real || k.kind == Kind::int32 || k.kind == Kind::int64)) {
+        candidates.emplace_back(k.canonical);
+        candidates.emplace_back(k.path);
+      }
+    const std::string near = nearest(written, candidates);
+    error(key_place,
+          "unknown axis " + path + (near.empty() ? "" : "; did you mean \"" + near + "\"?") + "; " + axis_help);
+    return;
+  }
+  const std::string canonical = spec->canonical;
+  if (canonical == "scene.small.density" || canonical == "scene.large.density") {
+    error(key_place,
+          "axis " + path + ": densities are swept by sweep.density_ratio; allowed: another numeric parameter");
+    return;
+  }
+  if (canonical == "scene.seed") {
+    error(key_place, "axis " + path +
+                         ": seeds are swept by sweep.replicas (replica r runs particles.seed + r); "
+                         "allowed: another numeric parameter");
+    return;
+  }
+  if (canonical.empty()) {
+    error(key_place, "axis " + path + ": " + spec->path +
+                         " is a setting shared by every run, not a parameter of one; " + axis_help);
+    return;
+  }
+  if (spec->kind != Kind::real && spec->kind != Kind::int32 && spec->kind != Kind::int64) {
+    error(key_place, "axis " + path + ": " + spec->path + " is not numeric (" + spec->allowed +
+                         "); allowed: a numeric parameter (write one sweep file per value of this one)");
+    return;
+  }
+  for (const Axis& a : axes_)
+    if (a.canonical == canonical) {
+      error(key_place,
+            "axis " + path + ": the same parameter as the axis \"" + a.written + "\"; allowed: each parameter once");
+      return;
+    }
+  Axis axis;
+  axis.canonical = canonical;
+  axis.written = written;
+  axis.integer = spec->kind != Kind::real;
+  axis.where = key_place;
+  axis.values = read_values(path, values, axis.integer);
+  const double limit = spec->kind == Kind::int32 ? double(std::numeric_limits<int>::max()) : 9.0e15;
+  if (axis.integer)
+    for (double v : axis.values)
+      if (std::abs(v) > limit) {
+        error(key_place, path + ": the value " + show(v) + " is too large; allowed: " + spec->allowed);
+        return;
+      }
+  if (!axis.values.empty()) axes_.push_back(std::move(axis));
+}
+
+void Loader::read_study(Sweep& s) const {
+  const auto bad_name = [](const std::string& n) {
+    if (n.empty() || n == "." || n == ".." || n.find('/') != std::string::npos || n.find('\\') != std::string::npos)
+      return true;
+    return std::any_of(n.begin(), n.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; });
+  };
+  s.name = string("study.name").value_or(file_.stem().string());
+  if (bad_name(s.name)) {
+    const Place p = where("study.name");
+    fail(p, std::string("study.name = \"") + s.name + "\"" + (p.line ? "" : " (from the file name)") +
+                ": not a usable name; allowed: " + find_key("study.name")->allowed);
+  }
+  const std::string output = string("study.output").value_or(s.name + "-results");
+  if (output.empty())
+    fail(where("study.output"),
+         "study.output = \"\": empty; allowed: " + std::string(find_key("study.output")->allowed));
+  fs::path out = fs::path(output);
+  if (out.is_relative()) out = s.file.parent_path() / out;
+  out = out.lexically_normal();
+  if (!out.has_filename() && out.has_parent_path() && out != out.root_path()) out = out.parent_path();
+  s.output_dir = out;
+  const auto ranged = [&](const char* key, int lo, int hi, int& field) {
+    if (const auto v = integer(key)) {
+      if (*v < lo || *v > hi)
+        fail(where(key),
+             std::string(key) + " = " + std::to_string(*v) + ": out of range; allowed: " + find_key(key)->allowed);
+      field = static_cast<int>(*v);
+    }
+  };
+  ranged("study.jobs", 1, 1024, s.jobs);
+  ranged("study.threads", 0, 1024, s.threads);
+  ranged("run.keep", 1, 1000, s.run.keep);
+}
+
+void Loader::read_run_settings(Sweep& s) const {
+  RunSettings& r = s.run;
+  const auto get = [&](const char* key, double& field, bool zero_ok) {
+    if (const auto v = number(key)) {
+      if (zero_ok ? !(*v >= 0) : !(*v > 0))
+        fail(where(key), std::string(key) + " = " + show(*v) + ": out of range; allowed: " + find_key(key)->allowed);
+      field = *v;
+    }
+  };
+  get("run.duration", r.duration, false);
+  get("run.checkpoint_interval", r.checkpoint_interval, true);
+  get("run.checkpoint_wall", r.checkpoint_wall, true);
+  const auto start = number("run.plateau_start"), end = number("run.plateau_end");
+  r.plateau_end = end.value_or(r.duration);
+  r.plateau_start = start.value_or(r.plateau_end * (2.0 / 3.0));
+  if (end && !(*end > 0 && *end <= r.duration))
+    fail(where("run.plateau_end"), "run.plateau_end = " + show(*end) +
+                                       ": out of range; allowed: a number in (0, run.duration = " + show(r.duration) +
+                                       "] [s]");
+  if (start && !(*start >= 0 && *start < r.plateau_end))
+    fail(where("run.plateau_start"),
+         "run.plateau_start = " + show(*start) +
+             ": out of range; allowed: a number in [0, run.plateau_end = " + show(r.plateau_end) + ") [s]");
+}
+
+// Where the value of a canonical parameter comes from: an axis, the file, or the default.
+Place Loader::place_of_canonical(const std::string& canonical, bool& from_axis) const {
+  from_axis = false;
+  for (const Axis& a : axes_)
+    if (a.canonical == canonical) {
+      from_axis = true;
+      return a.where;
+    }
+  if (const KeySpec* spec = find_canonical(canonical)) return where(spec->path);
+  return {};
+}
+
+std::string rename_to_file_keys(std::string text) {
+  std::vector<const KeySpec*> specs;
+  for (const KeySpec& k : kKeys)
+    if (*k.canonical && std::string_view(k.canonical) != k.path) specs.push_back(&k);
+  std::sort(specs.begin(), specs.end(),
+            [](const KeySpec* a, const KeySpec* b) { return std::strlen(a->canonical) > std::strlen(b->canonical); });
+  for (const KeySpec* k : specs) {
+    const std::string from = k->canonical;
+    for (std::size_t pos = text.find(from); pos != std::string::npos; pos = text.find(from, pos + std::strlen(k->path)))
+      text.replace(pos, from.size(), k->path);
+  }
+  const std::string small = "scene.small.density";
+  if (const std::size_t pos = text.find(small); pos != std::string::npos)
+    text.replace(pos, small.size(), "the small density (sweep.density_ratio * particles.large_density)");
+  return text;
+}
+
+std::string axes_context(const AxisValues& axes) {
+  if (axes.empty()) return "";
+  std::vector<std::string> parts;
+  for (const auto& [k, v] : axes) parts.push_back(k + " = " + show(v));
+  return " (in the runs with " + join(parts, ", ") + ")";
+}
+
+// The engine's validate() message "canonical.key = value: must be ..." placed and renamed.
+void Loader::fail_validation(const std::string& message, const AxisValues& axes) const {
+  const std::string canonical = message.substr(0, message.find(" = "));
+  bool from_axis = false;
+  const Place p = place_of_canonical(canonical, from_axis);
+  std::string text = message;
+  const std::size_t colon = text.find(": ", text.find(" = "));
+  if (!from_axis && p.line == 0 && colon != std::string::npos && find_canonical(canonical))
+    text.insert(colon, " (the default)");
+  throw SweepError(at(p) + rename_to_file_keys(text) + axes_context(axes));
+}
+
+void Loader::check_stability(const SimulationParams& p, const AxisValues& axes) const {
+  if (p.numerics.allow_unstable_dt) return;
+  const bool present[kNumSpecies] = {true, true};  // the scene always holds both species
+  const DerivedConstants c = derive_constants(p, present);
+  for (const StabilityLimit& lim : stability_limits(c)) {
+    if (lim.value < lim.limit) continue;
+    Place place;
+    bool from_axis = false;
+    for (const char* k : {"numerics.dt", "numerics.steps_per_contact", "numerics.stiffness_scale", "contact.k_n"}) {
+      place = place_of_canonical(k, from_axis);
+      if (place.line) break;
+    }
+    const std::string dt_text = p.numerics.dt > 0
+                                    ? "numerics.dt = " + brief(c.dt) + " s"
+                                    : "the time step dt = t_c,min / numerics.steps_per_contact = " + brief(c.dt) + " s";
+    throw SweepError(at(place) + dt_text + " violates the " + lim.name + " stability limit for " + lim.pair +
+                     " (value " + brief(lim.value) + " >= " + brief(lim.limit) + "); allowed: dt < " +
+                     brief(lim.max_dt) +
+                     " s (lower numerics.dt, raise numerics.steps_per_contact or lower numerics.stiffness_scale), "
+                     "or numerics.allow_unstable_dt = true" +
+                     axes_context(axes));
+  }
+}
+
+std::vector<double> Loader::read_ratios() {
+  const std::string allowed = find_key("sweep.density_ratio")->allowed;
+  if (!density_ratio_)
+    fail(has_sweep_table_ ? sweep_table_ : Place{},
+         "empty sweep: no density ratios ([sweep] density_ratio is missing); allowed: " + allowed);
+  std::vector<double> ratios = read_values("sweep.density_ratio", *density_ratio_, false, true);
+  throw_collected();
+  if (ratios.empty()) fail(place_of(density_ratio_->source()), "empty sweep: no density ratios; allowed: " + allowed);
+  return ratios;
+}
+
+int Loader::read_replicas() const {
+  if (!replicas_) return 1;
+  const Place p = place_of(replicas_->source());
+  const std::string allowed = find_key("sweep.replicas")->allowed;
+  if (!replicas_->is_integer())
+    fail(p,
+         "sweep.replicas = " + show(*replicas_) + ": wrong type (" + type_name(*replicas_) + "); allowed: " + allowed);
+  const int64_t n = replicas_->as_integer()->get();
+  if (n < 1 || n > kMaxReplicas)
+    fail(p, "sweep.replicas = " + std::to_string(n) + ": out of range; allowed: " + allowed);
+  return static_cast<int>(n);
+}
+
+// The defaults overridden by the file's values, as canonical "key -> value text".
+std::map<std::string, std::string> Loader::base_parameters() const {
+  std::map<std::string, std::string> base;
+  std::istringstream in(canonical_text(SimulationParams{}));
+  for (std::string line; std::getline(in, line);) {
+    const std::size_t eq = line.find(" = ");
+    base[line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  for (const auto& [path, setting] : settings_) {
+    const KeySpec* spec = find_key(path);
+    if (!*spec->canonical) continue;
+    const toml::node& v = *setting.node;
+    std::string text;
+    if (spec->kind == Kind::real)
+      text = text17(*number(path));
+    else if (spec->kind == Kind::boolean)
+      text = v.as_boolean()->get() ? "true" : "false";
+    else if (spec->kind == Kind::integrator)
+      text = v.as_string()->get();
+    else
+      text = std::to_string(v.as_integer()->get());
+    base.at(spec->canonical) = text;
+  }
+  return base;
+}
+
+// Checks of one grid point (ratio and axis values) that the engine's validate() leaves out.
+void Loader::check_grid_point(const Sweep& s, const SimulationParams& p, const AxisValues& axes) const {
+  check_stability(p, axes);
+  if (const double si = p.observe.sample_interval; s.run.plateau_end - s.run.plateau_start < si) {
+    const Place at = where("run.plateau_start").line ? where("run.plateau_start") : where("run.plateau_end");
+    fail(at, "the q_inf window [run.plateau_start, run.plateau_end] = [" + show(s.run.plateau_start) + ", " +
+                 show(s.run.plateau_end) + "] s is shorter than run.sample_interval = " + show(si) +
+                 " s; allowed: plateau_end - plateau_start >= sample_interval" + axes_context(axes));
+  }
+}
+
+void Loader::expand(Sweep& s) {
+  const std::vector<double> ratios = read_ratios();
+  const int replicas = read_replicas();
+  // An axis and a fixed value of the same parameter contradict each other.
+  for (const Axis& a : axes_) {
+    const KeySpec* spec = find_canonical(a.canonical);
+    if (settings_.count(spec->path))
+      fail(a.where, "axis sweep.axes.\"" + a.written + "\": " + spec->path + " is also set (at line " +
+                        std::to_string(where(spec->path).line) + "); allowed: a fixed value or an axis, not both");
+  }
+  std::size_t n_runs = ratios.size() * static_cast<std::size_t>(replicas);
+  for (const Axis& a : axes_) n_runs *= a.values.size();
+  if (n_runs > kMaxRuns)
+    fail(has_sweep_table_ ? sweep_table_ : Place{},
+         "the sweep expands to " + std::to_string(n_runs) + " runs; allowed: at most " + std::to_string(kMaxRuns));
+  // Checked before a ratio multiplies it, so that a bad large density is named as such.
+  if (const auto large = number("particles.large_density"); large && !(*large > 0))
+    fail(where("particles.large_density"), "particles.large_density = " + show(*large) + ": must be > 0 [kg/m^3]");
+
+  const std::map<std::string, std::string> base = base_parameters();
+  std::vector<Axis> axes = axes_;
+  std::sort(axes.begin(), axes.end(), [](const Axis& a, const Axis& b) { return a.canonical < b.canonical; });
+  std::set<std::string> keys;
+  for (double ratio : ratios) {
+    std::vector<std::size_t> index(axes.size(), 0);
+    for (bool more = true; more;) {
+      std::map<std::string, std::string> kv = base;
+      AxisValues axis_values;
+      for (std::size_t a = 0; a < axes.size(); ++a) {
+        const double v = axes[a].values[index[a]];
+        kv.at(axes[a].canonical) = axes[a].integer ? std::to_string(static_cast<int64_t>(v)) : text17(v);
+        axis_values.emplace_back(axes[a].canonical, v);
+      }
+      std::string text;
+      for (const auto& [k, v] : kv) text += k + " = " + v + "\n";
+      SimulationParams params;
+      try {
+        params = params_from_canonical_text(text);
+      } catch (const std::invalid_argument& e) {
+        throw SweepError(display_ + ": internal error: " + e.what());
+      }
+      params.scene.species[kSmall].density = ratio * params.scene.species[kLarge].density;
+      const uint64_t base_seed = params.scene.seed;  // <= 2^63 - 1 (a TOML integer): no overflow
+      for (int r = 0; r < replicas; ++r) {
+        params.scene.seed = base_seed + static_cast<uint64_t>(r);
+        try {
+          validate(params);
+        } catch (const std::invalid_argument& e) {
+          fail_validation(e.what(), axis_values);
+        }
+        if (r == 0) check_grid_point(s, params, axis_values);
+        RunSpec run{params, params_hash(params), ratio, r, axis_values};
+        if (!keys.insert(run.key).second)
+          throw SweepError(display_ + ": internal error: two runs of the sweep have the same parameters");
+        s.runs.push_back(std::move(run));
+      }
+      // Next grid point of the axes (the last axis varies fastest).
+      more = false;
+      for (std::size_t a = axes.size(); a-- > 0 && !more;) {
+        if (++index[a] < axes[a].values.size())
+          more = true;
+        else
+          index[a] = 0;
+      }
+    }
+  }
+}
+
+Sweep Loader::load() {
+  Sweep s;
+  s.text = read_text();
+  s.file = fs::absolute(file_).lexically_normal();
+  toml::table root;
+  try {
+    root = toml::parse(s.text, display_);
+  } catch (const toml::parse_error& e) {
+    const toml::source_position b = e.source().begin;
+    throw SweepError(display_ + ":" + std::to_string(b.line) + ":" + std::to_string(b.column) + ": not valid TOML: " +
+                     std::string(e.description()) + "; expected a TOML sweep file (docs/sweep-files.md)");
+  }
+  walk(root);
+  throw_collected();
+  read_study(s);
+  read_run_settings(s);
+  expand(s);
+  return s;
+}
+
+}  // namespace
+
+Sweep load_sweep(const std::filesystem::path& file) { return Loader(file).load(); }
+
+std::vector<std::string> sweep_file_keys() {
+  std::vector<std::string> keys;
+  for (const KeySpec& k : kKeys) keys.emplace_back(k.path);
+  return keys;
+}
+
+}  // namespace segwave
