@@ -19,6 +19,7 @@ find_package(tomlplusplus 3.3 REQUIRED)
 # FindHDF5 probes the C wrapper compiler (h5cc) with a C test program: it needs C enabled.
 enable_language(C)
 find_package(HDF5 1.10 REQUIRED COMPONENTS C)
+find_package(SQLite3 REQUIRED)
 
 # Version header regenerated at every build, so the recorded git commit is never stale.
 set(SEGWAVE_GENERATED ${CMAKE_BINARY_DIR}/generated)
@@ -31,6 +32,7 @@ add_custom_target(segwave_version ALL
   BYPRODUCTS ${SEGWAVE_GENERATED}/segwave_version.h)
 
 add_subdirectory(engine)
+add_subdirectory(db)
 add_subdirectory(study)
 
 include(CTest)

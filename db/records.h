@@ -1,0 +1,106 @@
+// Plain rows of the results database (schema in docs/database.md). SI units. A double that is
+// NaN here is NULL in the database and null / empty in formatted output.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <string>
+
+namespace segwave::db {
+
+inline constexpr double kNull = std::numeric_limits<double>::quiet_NaN();
+
+enum class RunStatus : int { pending, running, done, failed, interrupted };
+
+const char* run_status_name(RunStatus status);
+// Throws std::invalid_argument listing the allowed names.
+RunStatus run_status_from_name(const std::string& name);
+
+struct StudyRow {
+  std::string name;
+  std::string sweep_path;
+  std::string sweep_text;   // the sweep file as read
+  std::string created_at;   // UTC, ISO 8601 ("2024-05-01T12:00:00.000Z")
+  std::string updated_at;
+};
+
+// One run: identity, parameters, status and progress. Observations live in other tables.
+struct RunRow {
+  std::string key;                 // run key (hash of the canonical parameters)
+  double density_ratio = 0.0;      // rho_small / rho_large
+  int64_t replica = 0;
+  uint64_t seed = 0;               // scene.seed
+  std::string axes_json = "{}";    // the sweep's extra axes of this run, a JSON object
+  std::string params_text;         // canonical_text of the run's parameters
+  RunStatus status = RunStatus::pending;
+  std::string error;               // empty = none
+  int64_t step = 0;                // steps done
+  int64_t total_steps = 0;         // steps of the whole run
+  double time = 0.0;               // simulated time reached [s]
+  double duration = 0.0;           // simulated time of the whole run [s]
+  double particle_steps_per_s = kNull;
+  double wall_seconds = kNull;     // wall-clock time spent on the run so far [s]
+  std::string engine_version;
+  std::string git_commit;
+  std::string host;
+  std::string updated_at;          // UTC ISO 8601; empty: the database sets the current time
+};
+
+// Per-run results derived from the observation log at ingest (db/analysis.h).
+struct SummaryRow {
+  std::string run_key;
+  double q_inf = kNull;                  // mean q_mean over the plateau window
+  double q_inf_stderr = kNull;           // sample sd / sqrt(n) (underestimates: samples correlate)
+  double q_inf_block_stderr = kNull;     // block-averaged standard error
+  double window_start = kNull;           // requested plateau window [s]; NaN end = open
+  double window_end = kNull;
+  int64_t window_samples = 0;            // samples averaged
+  double front_arrival_time = kNull;     // first sample time the front reaches the end-cap slice [s]
+  double penetration_max = kNull;        // furthest (most negative) penetration z over the run [m]
+  int64_t samples = 0;                   // samples in the log
+  double last_time = kNull;              // time of the last sample [s]
+};
+
+// Fig. 2: one row per density ratio, replicas of done runs averaged.
+struct Fig2Row {
+  double density_ratio = 0.0;
+  double q_inf = kNull;          // mean of the runs' q_inf
+  double q_inf_stderr = kNull;   // sd across runs / sqrt(runs) for >= 2 runs, else the run's own
+  int64_t runs = 0;
+};
+
+// Wave front and penetration of one run at one sample (replicas listed, not averaged).
+struct FrontRow {
+  double t = 0.0;                // sample time [s]
+  double z_front = kNull;        // wave front [m], NaN when none
+  double penetration = kNull;    // penetration of large particles [m]
+  int64_t replica = 0;
+  std::string run_key;
+};
+
+// q of one slice of one run at one sample (replicas listed, not averaged).
+struct ProfileRow {
+  double t = 0.0;   // sample time [s]
+  double z = 0.0;   // slice centre [m]
+  double q = kNull;
+  int64_t replica = 0;
+  std::string run_key;
+};
+
+// `study status`: a run with its progress and q_inf where known.
+struct StatusRow {
+  std::string key;
+  double density_ratio = 0.0;
+  int64_t replica = 0;
+  RunStatus status = RunStatus::pending;
+  int64_t step = 0;
+  int64_t total_steps = 0;
+  double time = 0.0;                     // [s]
+  double duration = 0.0;                 // [s]
+  double particle_steps_per_s = kNull;
+  double q_inf = kNull;
+  double q_inf_stderr = kNull;
+  std::string error;
+};
+
+}  // namespace segwave::db

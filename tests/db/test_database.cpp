@@ -1,0 +1,542 @@
+// db/database: schema and versions, ingest, transactions, queries, concurrent readers.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "database.h"
+#include "format.h"
+#include "synthetic.h"
+#include "transaction.h"
+
+namespace segwave::db {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string read_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void write_bytes(const fs::path& p, const std::string& bytes) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  out << bytes;
+}
+
+// Big-endian 32-bit field of the SQLite file header (60: user_version, 68: application_id).
+uint32_t header_field(const std::string& bytes, std::size_t offset) {
+  uint32_t v = 0;
+  for (std::size_t i = 0; i < 4; ++i) v = v << 8 | static_cast<unsigned char>(bytes.at(offset + i));
+  return v;
+}
+
+void set_header_field(std::string& bytes, std::size_t offset, uint32_t v) {
+  for (std::size_t i = 0; i < 4; ++i) bytes.at(offset + i) = static_cast<char>(v >> (8 * (3 - i)) & 0xff);
+}
+
+// Everything the queries show, in all formats, plus the stored logs: equal strings = equal data.
+std::string dump(const Database& db) {
+  std::string out;
+  for (const char* f : {"table", "csv", "json"}) {
+    out += format_rows(db.query_fig2(), f);
+    for (const double r : db.density_ratios()) {
+      out += format_rows(db.query_front(r), f);
+      out += format_rows(db.query_profile(r), f);
+    }
+    out += format_rows(db.query_status(), f);
+  }
+  for (const RunRow& r : db.runs()) {
+    out += r.key + r.axes_json + r.params_text + run_status_name(r.status) + r.error + r.updated_at + r.host +
+           format_number(r.time) + format_number(r.wall_seconds) + "\n";
+    if (const auto s = db.summary(r.key))
+      out += format_number(s->q_inf) + format_number(s->q_inf_stderr) + format_number(s->q_inf_block_stderr) +
+             format_number(s->window_start) + format_number(s->window_end) + std::to_string(s->window_samples) +
+             format_number(s->front_arrival_time) + format_number(s->penetration_max) + std::to_string(s->samples) +
+             format_number(s->last_time) + "\n";
+  }
+  return out;
+}
+
+class ScratchDir : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() / ("segwave-db-" + std::string(info->test_suite_name()) + "-" + info->name() +
+                                        "-" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+const PlateauWindow kWindow{40.0, 60.0};
+
+void ingest(Database& db, double ratio, int64_t replica, int samples = 121) {
+  const RunRow run = test::synthetic_run(ratio, replica, test::synthetic_key(ratio, replica));
+  db.ingest_run(run, test::synthetic_log(ratio, run.seed, samples), kWindow);
+}
+
+// --- schema and versions ---
+
+TEST(DatabaseSchema, NewDatabaseHasTheCurrentSchemaVersion) {
+  Database db(":memory:");
+  EXPECT_EQ(db.schema_version(), Database::kSchemaVersion);
+  EXPECT_EQ(db.schema_version(), 1);
+  EXPECT_TRUE(db.runs().empty());
+  EXPECT_FALSE(db.study().has_value());
+  EXPECT_TRUE(db.query_fig2().empty());
+}
+
+using DatabaseFile = ScratchDir;
+
+TEST_F(DatabaseFile, FileCarriesUserVersionAndApplicationIdAndUsesWal) {
+  const fs::path file = Database::file_in(dir_);
+  EXPECT_EQ(file.filename(), "results.sqlite");
+  {
+    Database db(file);
+    ingest(db, 2.0, 0);
+    EXPECT_TRUE(fs::exists(dir_ / "results.sqlite-wal"));  // WAL mode while open
+  }
+  const std::string bytes = read_bytes(file);
+  ASSERT_GE(bytes.size(), 100u);
+  EXPECT_EQ(bytes.substr(0, 16), std::string("SQLite format 3\0", 16));
+  EXPECT_EQ(header_field(bytes, 60), 1u);            // user_version
+  EXPECT_EQ(header_field(bytes, 68), 0x53475756u);   // application_id "SGWV"
+  EXPECT_EQ(bytes[18], 2);                           // file format 2 = WAL
+  Database again(file);
+  EXPECT_EQ(again.runs().size(), 1u);
+}
+
+TEST_F(DatabaseFile, NewerSchemaIsRefusedAndTheFileIsLeftUntouched) {
+  const fs::path file = dir_ / "results.sqlite";
+  {
+    Database db(file);
+    ingest(db, 2.0, 0);
+  }
+  std::string bytes = read_bytes(file);
+  set_header_field(bytes, 60, 7);
+  write_bytes(file, bytes);
+  const auto mtime = fs::last_write_time(file);
+  for (const OpenMode mode : {OpenMode::read_write, OpenMode::read_only}) {
+    try {
+      Database db(file, mode);
+      FAIL() << "a schema version 7 database was opened";
+    } catch (const DatabaseError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("results.sqlite has schema version 7; this segwave understands up to 1: upgrade segwave"),
+                std::string::npos)
+          << msg;
+    }
+  }
+  EXPECT_EQ(read_bytes(file), bytes);
+  EXPECT_EQ(fs::last_write_time(file), mtime);
+  EXPECT_FALSE(fs::exists(dir_ / "results.sqlite-wal"));
+}
+
+TEST_F(DatabaseFile, AFileThatIsNotASegwaveDatabaseIsRefusedUntouched) {
+  const fs::path text = dir_ / "results.sqlite";
+  write_bytes(text, "[study]\nname = \"not a database\"\n" + std::string(200, 'x'));
+  EXPECT_THROW(Database db(text), DatabaseError);
+  EXPECT_EQ(read_bytes(text), "[study]\nname = \"not a database\"\n" + std::string(200, 'x'));
+
+  // Another application's SQLite file: a segwave file with a foreign application_id.
+  const fs::path other = dir_ / "other.sqlite";
+  { Database db(other); }
+  std::string bytes = read_bytes(other);
+  set_header_field(bytes, 68, 12345);
+  write_bytes(other, bytes);
+  try {
+    Database db(other);
+    FAIL() << "opened";
+  } catch (const DatabaseError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a segwave results database"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_bytes(other), bytes);
+}
+
+TEST_F(DatabaseFile, ReadOnlyOpenOfAMissingFileFailsWithoutCreatingIt) {
+  const fs::path file = dir_ / "results.sqlite";
+  EXPECT_THROW(Database db(file, OpenMode::read_only), DatabaseError);
+  EXPECT_FALSE(fs::exists(file));
+  EXPECT_THROW(Database db(dir_ / "no" / "such" / "dir" / "results.sqlite"), DatabaseError);
+}
+
+TEST_F(DatabaseFile, ReadOnlyDatabaseRefusesWrites) {
+  const fs::path file = dir_ / "results.sqlite";
+  {
+    Database db(file);
+    ingest(db, 2.0, 0);
+  }
+  Database reader(file, OpenMode::read_only);
+  EXPECT_EQ(reader.runs().size(), 1u);
+  EXPECT_THROW(reader.upsert_run(test::synthetic_run(1.0, 0, "k")), DatabaseError);
+}
+
+// --- ingest ---
+
+TEST(DatabaseIngest, IngestingTwiceGivesIdenticalRows) {
+  Database db(":memory:");
+  ingest(db, 0.5, 0);
+  ingest(db, 2.0, 0);
+  const std::string once = dump(db);
+  ingest(db, 0.5, 0);
+  ingest(db, 2.0, 0);
+  EXPECT_EQ(dump(db), once);
+  EXPECT_EQ(db.runs().size(), 2u);
+}
+
+TEST(DatabaseIngest, IngestOrderDoesNotChangeAnyQueryOutput) {
+  // What `study reindex` relies on: the same runs ingested in another order, into a new
+  // database, give byte-identical output.
+  Database a(":memory:");
+  Database b(":memory:");
+  for (const double r : {0.5, 1.0, 2.0})
+    for (int64_t k = 0; k < 3; ++k) ingest(a, r, k);
+  for (const double r : {2.0, 1.0, 0.5})
+    for (int64_t k = 2; k >= 0; --k) ingest(b, r, k);
+  EXPECT_EQ(dump(a), dump(b));
+}
+
+TEST(DatabaseIngest, ReingestingAShorterLogLeavesNoStaleRows) {
+  Database db(":memory:");
+  const RunRow run = test::synthetic_run(2.0, 0, "run");
+  db.ingest_run(run, test::synthetic_log(2.0, 1, 121), kWindow);
+  db.ingest_run(run, test::synthetic_log(2.0, 1, 11), kWindow);
+  EXPECT_EQ(db.observations("run").samples(), 11u);
+  EXPECT_EQ(db.query_profile(2.0).size(), 11u * 14u);
+  EXPECT_EQ(db.summary("run")->samples, 11);
+  EXPECT_EQ(db.summary("run")->window_samples, 0);
+  EXPECT_TRUE(std::isnan(db.summary("run")->q_inf));
+}
+
+TEST(DatabaseIngest, StoredLogReadsBackBitForBit) {
+  Database db(":memory:");
+  const ObservationLog log = test::synthetic_log(0.5, 3);
+  db.ingest_run(test::synthetic_run(0.5, 0, "run"), log, kWindow);
+  const ObservationLog back = db.observations("run");
+  EXPECT_EQ(back.step, log.step);
+  EXPECT_EQ(back.time, log.time);
+  EXPECT_EQ(back.q_mean, log.q_mean);
+  EXPECT_EQ(back.q, log.q);
+  EXPECT_EQ(back.slice_z, log.slice_z);
+  EXPECT_EQ(back.kinetic_energy, log.kinetic_energy);
+}
+
+TEST(DatabaseIngest, NaNObservablesAreStoredAsNullAndReadBackAsNaN) {
+  Database db(":memory:");
+  ObservationLog log = test::synthetic_log(2.0, 1, 3);
+  log.front = {kNaN, -0.01, kNaN};
+  log.angle_of_repose = {kNaN, 28.0, std::numeric_limits<double>::infinity()};
+  log.q[1] = kNaN;
+  db.ingest_run(test::synthetic_run(2.0, 0, "run"), log, PlateauWindow{0.0, 1.0});
+  const ObservationLog back = db.observations("run");
+  EXPECT_TRUE(std::isnan(back.front[0]));
+  EXPECT_EQ(back.front[1], -0.01);
+  EXPECT_TRUE(std::isnan(back.front[2]));
+  EXPECT_TRUE(std::isnan(back.angle_of_repose[0]));
+  EXPECT_EQ(back.angle_of_repose[1], 28.0);
+  EXPECT_TRUE(std::isnan(back.angle_of_repose[2]));  // infinities are stored as NULL too
+  EXPECT_TRUE(std::isnan(back.q[1]));
+  const std::string csv = format_rows(db.query_front(2.0), OutputFormat::csv);
+  EXPECT_EQ(csv.substr(0, csv.find('\n', csv.find('\n') + 1) + 1), "t,z_front,penetration,replica,run_key\n0,,0,0,run\n")
+      << csv;
+  EXPECT_NE(format_rows(db.query_front(2.0), OutputFormat::json).find("\"z_front\": null"), std::string::npos);
+  EXPECT_EQ(db.summary("run")->window_end, 1.0);
+}
+
+TEST(DatabaseIngest, OpenPlateauWindowIsStoredAsNullEnd) {
+  Database db(":memory:");
+  db.ingest_run(test::synthetic_run(2.0, 0, "run"), test::synthetic_log(2.0, 1), PlateauWindow{50.0});
+  const SummaryRow s = *db.summary("run");
+  EXPECT_EQ(s.window_start, 50.0);
+  EXPECT_TRUE(std::isnan(s.window_end));
+  EXPECT_EQ(s.window_samples, 21);  // 50, 50.5, ..., 60
+  EXPECT_EQ(s.last_time, 60.0);
+}
+
+TEST(DatabaseIngest, SummaryHoldsTheAnalysisOfTheLog) {
+  Database db(":memory:");
+  const ObservationLog log = test::synthetic_log(0.5, 1);
+  db.ingest_run(test::synthetic_run(0.5, 0, "run"), log, kWindow);
+  const SummaryRow s = *db.summary("run");
+  const PlateauStats p = plateau_average(log, kWindow);
+  EXPECT_EQ(s.q_inf, p.mean);
+  EXPECT_EQ(s.q_inf_stderr, p.standard_error);
+  EXPECT_EQ(s.q_inf_block_stderr, p.block_standard_error);
+  EXPECT_EQ(s.window_samples, 41);
+  EXPECT_EQ(s.front_arrival_time, front_arrival_time(log));
+  EXPECT_FALSE(std::isnan(s.front_arrival_time));  // the synthetic region-B wave reaches the cap
+  EXPECT_EQ(s.penetration_max, penetration_max(log));
+}
+
+TEST(DatabaseIngest, InconsistentLogOrWindowWritesNothing) {
+  Database db(":memory:");
+  ObservationLog log = test::synthetic_log(2.0, 1, 5);
+  log.q.pop_back();
+  EXPECT_THROW(db.ingest_run(test::synthetic_run(2.0, 0, "run"), log, kWindow), std::invalid_argument);
+  EXPECT_THROW(db.ingest_run(test::synthetic_run(2.0, 0, "run"), test::synthetic_log(2.0, 1, 5), PlateauWindow{2, 1}),
+               std::invalid_argument);
+  EXPECT_TRUE(db.runs().empty());
+}
+
+TEST(DatabaseRuns, UpsertRunUpdatesProgressAndKeepsObservations) {
+  Database db(":memory:");
+  RunRow run = test::synthetic_run(2.0, 0, "run");
+  db.ingest_run(run, test::synthetic_log(2.0, 1), kWindow);
+  run.status = RunStatus::failed;
+  run.error = "blow-up at step 7";
+  run.step = 123;
+  run.updated_at.clear();  // the database stamps the time
+  db.upsert_run(run);
+  const RunRow back = *db.run("run");
+  EXPECT_EQ(back.status, RunStatus::failed);
+  EXPECT_EQ(back.error, "blow-up at step 7");
+  EXPECT_EQ(back.step, 123);
+  EXPECT_EQ(back.updated_at.size(), 24u) << back.updated_at;  // 2024-01-01T00:00:00.000Z
+  EXPECT_EQ(db.observations("run").samples(), 121u);
+  EXPECT_TRUE(db.summary("run").has_value());
+}
+
+TEST(DatabaseRuns, RunRowRoundTripsEveryField) {
+  Database db(":memory:");
+  RunRow run = test::synthetic_run(0.25, 4, "abc");
+  run.seed = 0xfedcba9876543210ULL;  // above 2^63: stored as its bit pattern
+  run.axes_json = axes_json({{"drum.omega", 1.5}});
+  run.status = RunStatus::interrupted;
+  run.particle_steps_per_s = kNaN;
+  db.upsert_run(run);
+  const RunRow b = *db.run("abc");
+  EXPECT_EQ(b.key, run.key);
+  EXPECT_EQ(b.density_ratio, run.density_ratio);
+  EXPECT_EQ(b.replica, 4);
+  EXPECT_EQ(b.seed, run.seed);
+  EXPECT_EQ(b.axes_json, "{\"drum.omega\":1.5}");
+  EXPECT_EQ(b.params_text, run.params_text);
+  EXPECT_EQ(b.status, RunStatus::interrupted);
+  EXPECT_EQ(b.error, "");
+  EXPECT_EQ(b.total_steps, run.total_steps);
+  EXPECT_EQ(b.duration, run.duration);
+  EXPECT_TRUE(std::isnan(b.particle_steps_per_s));
+  EXPECT_EQ(b.wall_seconds, run.wall_seconds);
+  EXPECT_EQ(b.engine_version, run.engine_version);
+  EXPECT_EQ(b.git_commit, run.git_commit);
+  EXPECT_EQ(b.host, run.host);
+  EXPECT_EQ(b.updated_at, run.updated_at);
+  RunRow bad = run;
+  bad.axes_json = "{not json";
+  EXPECT_THROW(db.upsert_run(bad), DatabaseError);
+}
+
+TEST(DatabaseRuns, DeleteRunRemovesItsObservations) {
+  Database db(":memory:");
+  ingest(db, 2.0, 0);
+  ingest(db, 2.0, 1);
+  EXPECT_TRUE(db.delete_run(test::synthetic_key(2.0, 0)));
+  EXPECT_FALSE(db.delete_run(test::synthetic_key(2.0, 0)));
+  EXPECT_EQ(db.runs().size(), 1u);
+  EXPECT_EQ(db.query_profile(2.0).size(), 121u * 14u);
+  EXPECT_FALSE(db.summary(test::synthetic_key(2.0, 0)).has_value());
+}
+
+TEST(DatabaseStudy, UpsertStudyKeepsOneRowAndItsCreationTime) {
+  Database db(":memory:");
+  db.upsert_study("quick", "examples/quick.toml", "a = 1\n");
+  const StudyRow first = *db.study();
+  db.upsert_study("quick", "examples/quick.toml", "a = 2\n");
+  const StudyRow second = *db.study();
+  EXPECT_EQ(second.sweep_text, "a = 2\n");
+  EXPECT_EQ(second.created_at, first.created_at);
+  EXPECT_EQ(second.name, "quick");
+  EXPECT_EQ(second.sweep_path, "examples/quick.toml");
+}
+
+// --- transactions ---
+
+TEST(DatabaseTransaction, FailureInsideIngestRollsTheWholeIngestBack) {
+  for (const char* stage : {"run", "samples", "profile", "summary"}) {
+    Database db(":memory:");
+    RunRow run = test::synthetic_run(2.0, 0, "run");
+    db.ingest_run(run, test::synthetic_log(2.0, 1), kWindow);
+    const std::string before = dump(db);
+    db.set_fault_hook_for_tests([&](std::string_view s) {
+      if (s == stage) throw std::runtime_error("injected");
+    });
+    run.status = RunStatus::failed;
+    EXPECT_THROW(db.ingest_run(run, test::synthetic_log(2.0, 9, 30), PlateauWindow{0, 10}), std::runtime_error)
+        << stage;
+    EXPECT_EQ(dump(db), before) << "after a failure at " << stage;
+    db.set_fault_hook_for_tests(nullptr);
+    db.ingest_run(run, test::synthetic_log(2.0, 9, 30), kWindow);  // the database still works
+    EXPECT_EQ(db.run("run")->status, RunStatus::failed);
+  }
+}
+
+TEST(DatabaseTransaction, RollsBackInItsDestructorUnlessCommitted) {
+  Database db(":memory:");
+  try {
+    Transaction tx(db);
+    db.upsert_run(test::synthetic_run(2.0, 0, "a"));  // joins tx as a savepoint
+    ingest(db, 1.0, 0);
+    throw std::runtime_error("caller fails before commit");
+  } catch (const std::runtime_error&) {
+  }
+  EXPECT_TRUE(db.runs().empty());
+  {
+    Transaction tx(db);
+    db.upsert_run(test::synthetic_run(2.0, 0, "a"));
+    db.upsert_run(test::synthetic_run(2.0, 1, "b"));
+    tx.commit();
+  }
+  EXPECT_EQ(db.runs().size(), 2u);
+}
+
+TEST(DatabaseTransaction, FailedNestedWriteRollsBackOnlyItself) {
+  Database db(":memory:");
+  {
+    Transaction tx(db);
+    db.upsert_run(test::synthetic_run(2.0, 0, "a"));
+    RunRow bad = test::synthetic_run(2.0, 1, "b");
+    bad.axes_json = "[oops";
+    EXPECT_THROW(db.upsert_run(bad), DatabaseError);
+    tx.commit();
+  }
+  ASSERT_EQ(db.runs().size(), 1u);
+  EXPECT_EQ(db.runs()[0].key, "a");
+}
+
+// --- queries ---
+
+TEST(DatabaseQuery, Fig2AveragesDoneReplicasPerRatio) {
+  Database db(":memory:");
+  const auto add = [&](const std::string& key, double ratio, int64_t replica, RunStatus status,
+                       const std::vector<double>& q) {
+    RunRow run = test::synthetic_run(ratio, replica, key);
+    run.status = status;
+    ObservationLog log = test::synthetic_log(ratio, 1, static_cast<int>(q.size()));
+    log.q_mean = q;
+    db.ingest_run(run, log, PlateauWindow{0.0, 100.0});
+  };
+  add("a0", 0.5, 0, RunStatus::done, {0.1, 0.1});
+  add("a1", 0.5, 1, RunStatus::done, {0.2, 0.2});
+  add("a2", 0.5, 2, RunStatus::done, {0.3, 0.3});
+  add("a3", 0.5, 3, RunStatus::running, {0.9, 0.9});  // not done: left out
+  add("b0", 2.0, 0, RunStatus::done, {0.5, 0.7});     // single run: its own stderr
+  add("c0", 3.0, 0, RunStatus::failed, {0.5, 0.7});   // no done run: no row
+  const std::vector<Fig2Row> rows = db.query_fig2();
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].density_ratio, 0.5);
+  EXPECT_EQ(rows[0].runs, 3);
+  EXPECT_NEAR(rows[0].q_inf, 0.2, 1e-15);
+  EXPECT_NEAR(rows[0].q_inf_stderr, 0.1 / std::sqrt(3.0), 1e-15);  // sd 0.1 across replicas
+  EXPECT_EQ(rows[1].density_ratio, 2.0);
+  EXPECT_EQ(rows[1].runs, 1);
+  EXPECT_NEAR(rows[1].q_inf, 0.6, 1e-15);
+  EXPECT_NEAR(rows[1].q_inf_stderr, std::sqrt(0.02) / std::sqrt(2.0), 1e-15);  // sd of 0.5, 0.7 / sqrt(2)
+
+  const std::string csv = format_rows(rows, OutputFormat::csv);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "density_ratio,q_inf,q_inf_stderr,runs");
+
+  // Restricted to some keys (the current sweep's runs).
+  const std::vector<Fig2Row> some = db.query_fig2(std::vector<std::string>{"a0", "a1", "c0"});
+  ASSERT_EQ(some.size(), 1u);
+  EXPECT_EQ(some[0].runs, 2);
+  EXPECT_NEAR(some[0].q_inf, 0.15, 1e-15);
+  EXPECT_TRUE(db.query_fig2(std::vector<std::string>{}).empty());
+}
+
+TEST(DatabaseQuery, FrontAndProfileListEveryReplicaInOrder) {
+  Database db(":memory:");
+  ingest(db, 0.5, 1);
+  ingest(db, 0.5, 0);
+  ingest(db, 2.0, 0);
+  const std::vector<FrontRow> front = db.query_front(0.5);
+  ASSERT_EQ(front.size(), 2u * 121u);
+  EXPECT_EQ(front[0].replica, 0);
+  EXPECT_EQ(front[0].t, 0.0);
+  EXPECT_EQ(front[120].t, 60.0);
+  EXPECT_EQ(front[121].replica, 1);
+  const ObservationLog log = test::synthetic_log(0.5, 1);  // replica 0 has seed 1
+  for (std::size_t i = 0; i < 121; ++i) {
+    if (std::isnan(log.front[i])) {
+      EXPECT_TRUE(std::isnan(front[i].z_front));
+    } else {
+      EXPECT_EQ(front[i].z_front, log.front[i]);
+    }
+    EXPECT_EQ(front[i].penetration, log.penetration[i]);
+  }
+  const std::vector<ProfileRow> profile = db.query_profile(0.5);
+  ASSERT_EQ(profile.size(), 2u * 121u * 14u);
+  EXPECT_EQ(profile[14 * 3 + 5].t, 1.5);
+  EXPECT_EQ(profile[14 * 3 + 5].z, log.slice_z[5]);
+  EXPECT_EQ(profile[14 * 3 + 5].q, log.q[14 * 3 + 5]);
+  const std::string csv = format_rows(profile, OutputFormat::csv);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t,z,q,replica,run_key");
+  EXPECT_TRUE(db.query_front(0.7).empty());
+  EXPECT_EQ(db.density_ratios(), (std::vector<double>{0.5, 2.0}));
+}
+
+TEST(DatabaseQuery, RatioMatchesTheNumberAUserTypes) {
+  Database db(":memory:");
+  ingest(db, 0.1 + 0.2, 0);  // a ratio from a range, 0.30000000000000004
+  EXPECT_EQ(db.query_front(0.3).size(), 121u);
+  EXPECT_EQ(db.query_profile(0.3).size(), 121u * 14u);
+  EXPECT_TRUE(db.query_front(0.31).empty());
+}
+
+TEST(DatabaseQuery, StatusListsEveryRunWithQInfWhereKnown) {
+  Database db(":memory:");
+  ingest(db, 2.0, 0);
+  RunRow pending = test::synthetic_run(0.5, 0, "p");
+  pending.status = RunStatus::pending;
+  pending.step = 0;
+  db.upsert_run(pending);
+  const std::vector<StatusRow> rows = db.query_status();
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].key, "p");
+  EXPECT_EQ(rows[0].status, RunStatus::pending);
+  EXPECT_TRUE(std::isnan(rows[0].q_inf));
+  EXPECT_EQ(rows[1].status, RunStatus::done);
+  EXPECT_FALSE(std::isnan(rows[1].q_inf));
+  EXPECT_EQ(format_rows(rows, OutputFormat::csv).substr(0, 4), "key,");
+}
+
+// --- concurrency ---
+
+TEST_F(DatabaseFile, ReaderQueriesWhileAWriterHoldsATransaction) {
+  const fs::path file = dir_ / "results.sqlite";
+  Database writer(file);
+  ingest(writer, 2.0, 0);
+  const std::string committed = dump(writer);
+  {
+    Transaction tx(writer);
+    RunRow run = test::synthetic_run(2.0, 0, test::synthetic_key(2.0, 0));
+    run.status = RunStatus::failed;
+    writer.upsert_run(run);
+    ingest(writer, 0.5, 0);
+
+    const auto t0 = std::chrono::steady_clock::now();
+    Database reader(file, OpenMode::read_only);
+    EXPECT_EQ(dump(reader), committed);  // the last committed state, not the open transaction's
+    Database reader_rw(file);            // a read-write open of an up-to-date database takes no lock
+    EXPECT_EQ(dump(reader_rw), committed);
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));  // never waited on the lock
+    tx.commit();
+    EXPECT_EQ(reader.runs().size(), 2u);
+    EXPECT_EQ(reader.run(test::synthetic_key(2.0, 0))->status, RunStatus::failed);
+  }
+}
+
+}  // namespace
+}  // namespace segwave::db
