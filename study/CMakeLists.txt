@@ -6,9 +6,13 @@ add_library(segwave_study
   cmd_worker.cpp
   worker.cpp
   sweep.cpp
+  run_dir.cpp
+  catalogue.cpp
+  manager.cpp
+  cmd_study.cpp
 )
 target_include_directories(segwave_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(segwave_study PUBLIC segwave_engine Boost::program_options PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(segwave_study PUBLIC segwave_engine segwave_db Boost::program_options PRIVATE tomlplusplus::tomlplusplus)
 
 add_executable(study main.cpp)
 target_link_libraries(study PRIVATE segwave_study)

@@ -29,6 +29,12 @@ bool parse_options(const std::string& command, const std::vector<std::string>& a
   return true;
 }
 
+std::string format_double(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
 std::string format_duration(double seconds) {
   char buf[64];
   if (!std::isfinite(seconds) || seconds < 0) return "?";

@@ -17,6 +17,9 @@ bool parse_options(const std::string& command, const std::vector<std::string>& a
                    boost::program_options::variables_map& vm,
                    const boost::program_options::positional_options_description* positional = nullptr);
 
+// 17 significant digits: parses back to the same double.
+std::string format_double(double v);
+
 // Human-readable seconds: "42 s", "3 min 05 s", "2 h 10 min".
 std::string format_duration(double seconds);
 

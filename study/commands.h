@@ -16,5 +16,9 @@ class UsageError : public std::runtime_error {
 int cmd_drum(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
 int cmd_worker(const std::vector<std::string>& args);
+int cmd_run(const std::vector<std::string>& args);
+int cmd_status(const std::vector<std::string>& args);
+int cmd_query(const std::vector<std::string>& args);
+int cmd_reindex(const std::vector<std::string>& args);
 
 }  // namespace segwave

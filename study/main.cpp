@@ -7,6 +7,8 @@
 
 #include "checkpoint.h"
 #include "commands.h"
+#include "database.h"
+#include "sweep.h"
 #include "simulation.h"
 #include "version.h"
 
@@ -21,6 +23,10 @@ const char* kUsage =
     "commands:\n"
     "  drum     run one drum simulation with live progress and observables\n"
     "  bench    time the paper scene and print particle-steps per second\n"
+    "  run      run a sweep (study run SWEEP [--jobs N] [--threads T]); the same command resumes it\n"
+    "  status   runs of a sweep: done / running / pending / failed, progress, q_inf\n"
+    "  query    fig2 | front | profile SWEEP [--ratio R] [--format table|csv|json]\n"
+    "  reindex  rebuild the sweep's results database from its run directories\n"
     "  worker   run or resume one run directory (checkpointed; SIGINT/SIGTERM checkpoint and exit)\n"
     "\n"
     "options:\n"
@@ -50,12 +56,22 @@ int main(int argc, char** argv) {
     if (cmd == "drum") return segwave::cmd_drum(args);
     if (cmd == "bench") return segwave::cmd_bench(args);
     if (cmd == "worker") return segwave::cmd_worker(args);
+    if (cmd == "run") return segwave::cmd_run(args);
+    if (cmd == "status") return segwave::cmd_status(args);
+    if (cmd == "query") return segwave::cmd_query(args);
+    if (cmd == "reindex") return segwave::cmd_reindex(args);
     std::cerr << "study: unknown command '" << cmd << "'\n\n" << kUsage;
     return 2;
   } catch (const segwave::UsageError& e) {
     std::cerr << "study " << cmd << ": " << e.what() << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {
+    std::cerr << "study " << cmd << ": " << e.what() << "\n";
+    return 2;
+  } catch (const segwave::SweepError& e) {
+    std::cerr << "study " << cmd << ": " << e.what() << "\n";
+    return 2;
+  } catch (const segwave::db::DatabaseError& e) {
     std::cerr << "study " << cmd << ": " << e.what() << "\n";
     return 2;
   } catch (const segwave::CheckpointMismatch& e) {

@@ -1,10 +1,12 @@
 add_executable(segwave_e2e_tests
   process.cpp
   test_worker_restart.cpp
+  test_study.cpp
 )
 target_link_libraries(segwave_e2e_tests PRIVATE segwave_engine GTest::gtest_main)
 target_compile_definitions(segwave_e2e_tests PRIVATE
   SEGWAVE_STUDY_BINARY="$<TARGET_FILE:study>"
-  SEGWAVE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  SEGWAVE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  SEGWAVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(segwave_e2e_tests study)
 gtest_discover_tests(segwave_e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)

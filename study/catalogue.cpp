@@ -1,0 +1,159 @@
+#include "catalogue.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "database.h"
+#include "format.h"
+#include "version.h"
+
+namespace segwave {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string host_name() {
+  char buf[256] = {};
+  return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");
+}
+
+db::PlateauWindow window_of(const Sweep& sweep) { return {sweep.run.plateau_start, sweep.run.plateau_end}; }
+
+std::vector<std::string> keys_of(const Sweep& sweep) {
+  std::vector<std::string> keys;
+  for (const RunSpec& r : sweep.runs) keys.push_back(r.key);
+  return keys;
+}
+
+}  // namespace
+
+Catalogue::Catalogue(const Sweep& sweep, bool create)
+    : sweep_(sweep), status_(sweep.runs.size(), RunStatus::pending), error_(sweep.runs.size()) {
+  const fs::path out = sweep.output_dir;
+  const fs::path file = db::Database::file_in(out);
+  if (create) {
+    std::error_code ec;
+    fs::create_directories(out / "runs", ec);
+    if (ec || ::access(out.c_str(), W_OK) != 0)
+      throw std::invalid_argument(sweep.file.string() + ": [study] output = " + out.string() +
+                                  ": cannot create or write this directory (" +
+                                  (ec ? ec.message() : std::string("permission denied")) + ")");
+    db_ = std::make_unique<db::Database>(file, db::OpenMode::read_write);
+  } else {
+    if (!fs::exists(file))
+      throw std::invalid_argument(file.string() + ": no results yet; run `study run " + sweep.file.string() +
+                                  "` first");
+    db_ = std::make_unique<db::Database>(file, db::OpenMode::read_only);
+  }
+}
+
+Catalogue::~Catalogue() = default;
+
+fs::path Catalogue::run_dir(std::size_t run) const { return sweep_.output_dir / "runs" / sweep_.runs[run].key; }
+
+void Catalogue::record_study() { db_->upsert_study(sweep_.name, sweep_.file.string(), sweep_.text); }
+
+db::RunRow Catalogue::row(std::size_t k, const RunDirStatus& dir) const {
+  const RunSpec& spec = sweep_.runs[k];
+  db::RunRow r;
+  r.key = spec.key;
+  r.density_ratio = spec.density_ratio;
+  r.replica = spec.replica;
+  r.seed = spec.params.scene.seed;
+  r.axes_json = db::axes_json(spec.axes);
+  r.params_text = canonical_text(spec.params);
+  r.status = dir.done ? RunStatus::done : status_[k];
+  r.error = error_[k];
+  r.total_steps = dir.total_steps;
+  r.duration = sweep_.run.duration;
+  if (dir.newest) {
+    r.step = dir.newest->step;
+    r.time = dir.newest->time;
+  }
+  const auto progress = read_progress(run_dir(k));
+  if (auto it = progress.find("particle_steps_per_s"); it != progress.end()) {
+    try {
+      r.particle_steps_per_s = std::stod(it->second);
+    } catch (const std::exception&) {
+    }
+  }
+  r.engine_version = engine_version();
+  r.git_commit = engine_git_commit();
+  r.host = host_name();
+  return r;
+}
+
+RunDirStatus Catalogue::ingest(std::size_t k) {
+  const RunSpec& spec = sweep_.runs[k];
+  RunDirStatus dir = inspect_run_dir(run_dir(k), spec.params, sweep_.run.duration);
+  if (!dir.failure.empty() && !dir.done && status_[k] == RunStatus::pending) {
+    status_[k] = RunStatus::failed;
+    error_[k] = dir.failure;
+    while (!error_[k].empty() && error_[k].back() == '\n') error_[k].pop_back();
+  }
+  if (dir.newest) {
+    db_->ingest_run(row(k, dir), dir.newest->observations, window_of(sweep_));
+  } else {
+    db_->upsert_run(row(k, dir));
+  }
+  return dir;
+}
+
+void Catalogue::set_status(std::size_t k, RunStatus status, const std::string& error) {
+  status_[k] = status;
+  error_[k] = error;
+  ingest(k);
+}
+
+RunView Catalogue::view(std::size_t k) const {
+  RunView v;
+  const auto r = db_->run(sweep_.runs[k].key);
+  if (!r) return v;
+  v.status = r->status;
+  v.progress = r->total_steps > 0 ? static_cast<double>(r->step) / static_cast<double>(r->total_steps) : 0.0;
+  v.time = r->time;
+  v.error = r->error;
+  if (const auto s = db_->summary(sweep_.runs[k].key)) v.q_inf = s->q_inf;
+  return v;
+}
+
+std::string Catalogue::query(const std::string& what, double ratio, const std::string& format) const {
+  const db::RunKeys keys = keys_of(sweep_);
+  if (what == "fig2") return db::format_rows(db_->query_fig2(keys), format);
+  bool known = false;
+  std::string ratios;
+  for (const RunSpec& r : sweep_.runs) {
+    known = known || std::abs(r.density_ratio - ratio) <= 1e-9 * std::abs(ratio);
+    ratios += (ratios.empty() ? "" : ", ") + db::format_number(r.density_ratio);
+  }
+  if (!known)
+    throw std::invalid_argument("--ratio = " + db::format_number(ratio) + ": not a density ratio of this sweep (" +
+                                ratios + ")");
+  if (what == "front") return db::format_rows(db_->query_front(ratio, keys), format);
+  return db::format_rows(db_->query_profile(ratio, keys), format);
+}
+
+void Catalogue::rebuild(const Sweep& sweep) {
+  const fs::path file = db::Database::file_in(sweep.output_dir);
+  const fs::path tmp = file.string() + ".rebuild-" + std::to_string(getpid());
+  fs::remove(tmp);
+  {
+    Catalogue fresh(sweep, /*create=*/true);  // opens the real file only to check its schema
+    fresh.db_ = std::make_unique<db::Database>(tmp, db::OpenMode::read_write);
+    fresh.record_study();
+    for (std::size_t k = 0; k < sweep.runs.size(); ++k) {
+      const RunDirStatus dir = inspect_run_dir(fresh.run_dir(k), sweep.runs[k].params, sweep.run.duration);
+      fresh.status_[k] = dir.newest ? RunStatus::interrupted : RunStatus::pending;
+      fresh.ingest(k);
+    }
+  }
+  // The old database's write-ahead log must not be applied to the new file.
+  fs::remove(file.string() + "-wal");
+  fs::remove(file.string() + "-shm");
+  fs::rename(tmp, file);
+}
+
+}  // namespace segwave

@@ -1,0 +1,60 @@
+// The study's side of the results database: run directories <output>/runs/<key>/ in, rows of
+// <output>/results.sqlite out. Only the manager (and `study reindex`) writes; status and
+// queries read.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "records.h"
+#include "run_dir.h"
+#include "sweep.h"
+
+namespace segwave {
+
+namespace db {
+class Database;
+}
+using db::RunStatus;
+
+struct RunView {
+  RunStatus status = RunStatus::pending;
+  double progress = 0;      // step / total steps
+  double time = 0;          // simulated time reached [s]
+  double q_inf = db::kNull;
+  std::string error;
+};
+
+class Catalogue {
+ public:
+  // Opens <output>/results.sqlite. With `create`, makes the output directory (refusing one that
+  // cannot be written) and the database; without, both must exist. Throws std::invalid_argument
+  // (exit 2) for an unusable directory and DatabaseError for a database of a newer schema.
+  Catalogue(const Sweep& sweep, bool create);
+  ~Catalogue();
+
+  std::filesystem::path run_dir(std::size_t run) const;
+  void record_study();
+  // Reads the run directory and replaces the run's rows (status, progress, observations,
+  // q_inf) in one transaction. Returns what the directory says.
+  RunDirStatus ingest(std::size_t run);
+  void set_status(std::size_t run, RunStatus status, const std::string& error);
+  RunView view(std::size_t run) const;
+  // "fig2", "front" or "profile" (the latter two for one density ratio) as table, csv or json.
+  std::string query(const std::string& what, double ratio, const std::string& format) const;
+
+  // Builds a fresh database from the run directories alone and puts it in place atomically.
+  static void rebuild(const Sweep& sweep);
+
+ private:
+  db::RunRow row(std::size_t run, const RunDirStatus& dir) const;
+
+  const Sweep& sweep_;
+  std::unique_ptr<db::Database> db_;
+  std::vector<RunStatus> status_;
+  std::vector<std::string> error_;
+};
+
+}  // namespace segwave

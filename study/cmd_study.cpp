@@ -1,0 +1,79 @@
+// `study run`, `study status`, `study query`, `study reindex`: the study manager's commands.
+#include "cli_util.h"
+#include "manager.h"
+
+namespace po = boost::program_options;
+
+namespace segwave {
+
+namespace {
+po::positional_options_description positional(const char* first, const char* second = nullptr) {
+  po::positional_options_description pos;
+  pos.add(first, 1);
+  if (second) pos.add(second, 1);
+  return pos;
+}
+}  // namespace
+
+int cmd_run(const std::vector<std::string>& args) {
+  ManagerOptions o;
+  std::string sweep;
+  po::options_description desc("run options");
+  desc.add_options()
+      ("sweep", po::value(&sweep)->required(), "sweep file (positional)")
+      ("jobs,j", po::value(&o.jobs)->default_value(0), "runs at a time (0 = the sweep's [study] jobs)")
+      ("threads,t", po::value(&o.threads)->default_value(0), "OpenMP threads per run (0 = the sweep's [study] threads)")
+      ("max-retries", po::value(&o.max_retries)->default_value(o.max_retries),
+       "restarts of a worker that died without an answer")
+      ("allow-version-change", po::bool_switch(&o.allow_version_change),
+       "resume runs checkpointed by another engine version");
+  po::variables_map vm;
+  const auto pos = positional("sweep");
+  if (!parse_options("run", args, desc, vm, &pos)) return 0;
+  if (o.jobs < 0) throw UsageError("--jobs = " + std::to_string(o.jobs) + ": must be >= 0");
+  if (o.threads < 0) throw UsageError("--threads = " + std::to_string(o.threads) + ": must be >= 0");
+  o.sweep_file = sweep;
+  return run_study(o);
+}
+
+int cmd_status(const std::vector<std::string>& args) {
+  std::string sweep;
+  po::options_description desc("status options");
+  desc.add_options()("sweep", po::value(&sweep)->required(), "sweep file (positional)");
+  po::variables_map vm;
+  const auto pos = positional("sweep");
+  if (!parse_options("status", args, desc, vm, &pos)) return 0;
+  return study_status(sweep);
+}
+
+int cmd_reindex(const std::vector<std::string>& args) {
+  std::string sweep;
+  po::options_description desc("reindex options");
+  desc.add_options()("sweep", po::value(&sweep)->required(), "sweep file (positional)");
+  po::variables_map vm;
+  const auto pos = positional("sweep");
+  if (!parse_options("reindex", args, desc, vm, &pos)) return 0;
+  return study_reindex(sweep);
+}
+
+int cmd_query(const std::vector<std::string>& args) {
+  std::string what, sweep, format = "table";
+  double ratio = 0;
+  po::options_description desc("query options");
+  desc.add_options()
+      ("what", po::value(&what)->required(), "fig2 | front | profile (positional)")
+      ("sweep", po::value(&sweep)->required(), "sweep file (positional)")
+      ("ratio", po::value(&ratio), "density ratio (front, profile)")
+      ("format", po::value(&format)->default_value(format), "table | csv | json");
+  po::variables_map vm;
+  const auto pos = positional("what", "sweep");
+  if (!parse_options("query", args, desc, vm, &pos)) return 0;
+  if (what != "fig2" && what != "front" && what != "profile")
+    throw UsageError("query \"" + what + "\": allowed: fig2, front, profile");
+  if (format != "table" && format != "csv" && format != "json")
+    throw UsageError("--format = \"" + format + "\": allowed: table, csv, json");
+  if (what != "fig2" && !vm.count("ratio")) throw UsageError("query " + what + " needs --ratio R");
+  return study_query(sweep, what, ratio, format);
+}
+
+}  // namespace segwave

@@ -1,0 +1,28 @@
+// The study manager: `study run SWEEP`. Runs every run of a sweep in worker processes, at most
+// `jobs` at a time, resumes what was interrupted, records everything in <output>/results.sqlite.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace segwave {
+
+struct ManagerOptions {
+  std::filesystem::path sweep_file;
+  int jobs = 0;                      // 0 = the sweep file's [study] jobs
+  int threads = 0;                   // 0 = the sweep file's [study] threads
+  bool allow_version_change = false;
+  int max_retries = 3;               // restarts of a worker that died without an answer
+};
+
+// Exit code: 0 all runs done, 1 some failed, 130 / 143 after SIGINT / SIGTERM. Throws
+// SweepError / std::invalid_argument / DatabaseError for bad input (exit 2, nothing touched).
+int run_study(const ManagerOptions& options);
+
+// `study status`, `study reindex`, `study query ...`: see the command's --help.
+int study_status(const std::filesystem::path& sweep_file);
+int study_reindex(const std::filesystem::path& sweep_file);
+int study_query(const std::filesystem::path& sweep_file, const std::string& what, double ratio,
+                const std::string& format);
+
+}  // namespace segwave

@@ -1,0 +1,99 @@
+#include "run_dir.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+
+#include <cerrno>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "checkpoint.h"
+#include "simulation.h"
+#include "worker.h"
+
+namespace segwave {
+
+RunLock::RunLock(const std::filesystem::path& run_dir) {
+  const std::filesystem::path path = run_dir / "worker.lock";
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error(path.string() + ": cannot create the run lock");
+  while (::flock(fd_, LOCK_EX) != 0) {
+    if (errno != EINTR) throw std::runtime_error(path.string() + ": cannot take the run lock");
+  }
+}
+
+RunLock::~RunLock() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void write_file_atomic(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp-" + std::to_string(getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) throw std::runtime_error(tmp.string() + ": cannot create file");
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t w = ::write(fd, text.data() + done, text.size() - done);
+    if (w <= 0) {
+      ::close(fd);
+      throw std::runtime_error(tmp.string() + ": write failed");
+    }
+    done += static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) throw std::runtime_error(tmp.string() + ": fsync failed");
+  std::filesystem::rename(tmp, path);
+  const int dir = ::open(path.parent_path().empty() ? "." : path.parent_path().c_str(), O_RDONLY | O_DIRECTORY);
+  if (dir >= 0) {
+    ::fsync(dir);
+    ::close(dir);
+  }
+}
+
+std::string read_text_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": cannot read file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::map<std::string, std::string> read_progress(const std::filesystem::path& run_dir) {
+  std::map<std::string, std::string> kv;
+  std::ifstream in(run_dir / kProgressFile);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto eq = line.find(" = ");
+    if (eq != std::string::npos) kv[line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  return kv;
+}
+
+void prepare_run_dir(const std::filesystem::path& run_dir, const SimulationParams& params) {
+  const std::filesystem::path file = run_dir / kParamsFile;
+  const std::string text = canonical_text(params);
+  std::filesystem::create_directories(run_dir);
+  if (std::filesystem::exists(file)) {
+    if (read_text_file(file) != text)
+      throw std::runtime_error(file.string() + ": holds other parameters than this run's (run key " +
+                               params_hash(params) + "); the run directory was altered by hand");
+    return;
+  }
+  write_file_atomic(file, text);
+}
+
+RunDirStatus inspect_run_dir(const std::filesystem::path& run_dir, const SimulationParams& params, double duration) {
+  RunDirStatus st;
+  bool present[kNumSpecies] = {true, true};
+  st.total_steps = std::llround(duration / derive_constants(params, present).dt);
+  if (!std::filesystem::exists(run_dir)) return st;
+  std::vector<std::string> warnings;
+  st.newest = CheckpointStore(run_dir).load_newest(params_hash(params), warnings);
+  st.done = st.newest && st.newest->step >= st.total_steps;
+  if (std::filesystem::exists(run_dir / kFailedFile)) st.failure = read_text_file(run_dir / kFailedFile);
+  return st;
+}
+
+}  // namespace segwave

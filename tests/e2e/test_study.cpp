@@ -1,0 +1,169 @@
+// The study manager as a user drives it: `study run SWEEP`, interrupted at any moment and run
+// again, gives the same results to the last digit; `study reindex` rebuilds them exactly.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "process.h"
+#include "rng.h"
+
+using namespace segwave;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A fresh directory holding examples/tiny.toml, optionally edited.
+fs::path study_dir(const std::string& name, const std::string& from = "", const std::string& to = "") {
+  const fs::path d = fs::path(SEGWAVE_TEST_TMP) / "study" / (name + "-" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  std::string text = slurp(fs::path(SEGWAVE_SOURCE_DIR) / "examples" / "tiny.toml");
+  if (!from.empty()) {
+    const auto at = text.find(from);
+    if (at == std::string::npos) throw std::runtime_error("tiny.toml has no \"" + from + "\"");
+    text.replace(at, from.size(), to);
+  }
+  std::ofstream(d / "tiny.toml") << text;
+  return d;
+}
+
+int study(const fs::path& dir, const std::vector<std::string>& args, const std::string& out = "study.out") {
+  std::vector<std::string> argv = {SEGWAVE_STUDY_BINARY};
+  argv.insert(argv.end(), args.begin(), args.end());
+  fs::remove(dir / out);
+  return e2e::wait_exit(e2e::spawn(argv, (dir / out).string()));
+}
+
+// Every query output of the finished study, concatenated.
+std::string all_queries(const fs::path& dir) {
+  const std::string sweep = (dir / "tiny.toml").string();
+  std::string out;
+  for (const std::vector<std::string>& q :
+       {std::vector<std::string>{"query", "fig2", sweep, "--format", "csv"},
+        {"query", "front", sweep, "--ratio", "0.5", "--format", "csv"},
+        {"query", "front", sweep, "--ratio", "2", "--format", "csv"},
+        {"query", "profile", sweep, "--ratio", "0.5", "--format", "csv"},
+        {"query", "profile", sweep, "--ratio", "2", "--format", "json"}}) {
+    EXPECT_EQ(study(dir, q, "query.out"), 0) << slurp(dir / "query.out");
+    out += slurp(dir / "query.out");
+  }
+  return out;
+}
+
+struct Reference {
+  fs::path dir;
+  std::string queries;
+  double wall_seconds = 0;
+};
+
+const Reference& reference() {
+  static Reference r = [] {
+    Reference ref;
+    ref.dir = study_dir("reference");
+    const auto t0 = std::chrono::steady_clock::now();
+    const int code = study(ref.dir, {"run", (ref.dir / "tiny.toml").string()});
+    ref.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (code != 0) throw std::runtime_error("reference study failed: " + slurp(ref.dir / "study.out"));
+    ref.queries = all_queries(ref.dir);
+    return ref;
+  }();
+  return r;
+}
+
+}  // namespace
+
+TEST(Study, RunsEverySweepRunAndAnswersTheQueries) {
+  const Reference& r = reference();
+  EXPECT_NE(r.queries.find("density_ratio,q_inf,q_inf_stderr,runs\n"), std::string::npos) << r.queries;
+  EXPECT_NE(r.queries.find("t,z_front"), std::string::npos);
+  EXPECT_NE(r.queries.find("t,z,q"), std::string::npos);
+  EXPECT_NE(slurp(r.dir / "study.out").find("all 3 runs done"), std::string::npos) << slurp(r.dir / "study.out");
+  EXPECT_EQ(study(r.dir, {"status", (r.dir / "tiny.toml").string()}, "status.out"), 0);
+  const std::string status = slurp(r.dir / "status.out");
+  EXPECT_EQ(std::count(status.begin(), status.end(), '\n'), 4) << status;  // header + 3 runs
+  EXPECT_EQ(status.find("pending"), std::string::npos) << status;
+}
+
+TEST(Study, ManagerKilledAtThreeMomentsAndRestartedGivesIdenticalResults) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("killed");
+  const std::string sweep = (d / "tiny.toml").string();
+  Rng rng(7);
+  int kills = 0;
+  for (int k = 0; k < 4; ++k) {
+    e2e::Child c = e2e::spawn({SEGWAVE_STUDY_BINARY, "run", sweep}, (d / "killed.out").string());
+    int code = 0;
+    if (!e2e::wait_exit_for(c, (0.1 + 0.35 * rng.uniform()) * r.wall_seconds, code)) {
+      kill(c.pid, SIGKILL);  // the manager dies at once; its workers checkpoint and stop
+      e2e::wait_exit(c);
+      ++kills;
+    }
+  }
+  EXPECT_GE(kills, 3);
+  ASSERT_EQ(study(d, {"run", sweep}), 0) << slurp(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
+}
+
+TEST(Study, SigintStopsCleanlyWith130AndTheSameCommandFinishesIdentically) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("sigint");
+  const std::string sweep = (d / "tiny.toml").string();
+  e2e::Child c = e2e::spawn({SEGWAVE_STUDY_BINARY, "run", sweep}, (d / "first.out").string());
+  std::this_thread::sleep_for(std::chrono::duration<double>(0.4 * r.wall_seconds));
+  kill(c.pid, SIGINT);
+  const int code = e2e::wait_exit(c);
+  if (code != 0) {  // 0: it had already finished
+    EXPECT_EQ(code, 130) << slurp(d / "first.out");
+    EXPECT_NE(slurp(d / "first.out").find("interrupted"), std::string::npos) << slurp(d / "first.out");
+  }
+  ASSERT_EQ(study(d, {"run", sweep}), 0) << slurp(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
+}
+
+TEST(Study, ReindexReproducesEveryQueryOutputExactly) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("reindex");
+  fs::copy(r.dir, d, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+  fs::remove(d / "tiny-results" / "results.sqlite");
+  fs::remove(d / "tiny-results" / "results.sqlite-wal");
+  fs::remove(d / "tiny-results" / "results.sqlite-shm");
+  ASSERT_EQ(study(d, {"reindex", (d / "tiny.toml").string()}), 0) << slurp(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
+}
+
+TEST(Study, AddingARatioToAFinishedSweepRunsOnlyThatRatio) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("added", "density_ratio = [0.5, 1.0, 2.0]", "density_ratio = [0.5, 1.0, 2.0, 3.0]");
+  fs::copy(r.dir / "tiny-results", d / "tiny-results", fs::copy_options::recursive);
+  ASSERT_EQ(study(d, {"run", (d / "tiny.toml").string()}), 0) << slurp(d / "study.out");
+  const std::string out = slurp(d / "study.out");
+  const std::regex started("started run");
+  EXPECT_EQ(std::distance(std::sregex_iterator(out.begin(), out.end(), started), std::sregex_iterator()), 1) << out;
+  EXPECT_NE(out.find("ratio 3,"), std::string::npos) << out;
+}
+
+TEST(Study, BadSweepIsExit2AndLeavesResultsUntouched) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("bad", "duration = 0.05", "duraton = 0.05");
+  fs::copy(r.dir / "tiny-results", d / "tiny-results", fs::copy_options::recursive);
+  const auto before = fs::last_write_time(d / "tiny-results" / "results.sqlite");
+  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string()}), 2);
+  const std::string err = slurp(d / "study.out");
+  EXPECT_NE(err.find("duraton"), std::string::npos) << err;
+  EXPECT_NE(err.find("duration"), std::string::npos) << err;  // the suggestion
+  EXPECT_EQ(fs::last_write_time(d / "tiny-results" / "results.sqlite"), before);
+}
