@@ -36,12 +36,14 @@ Catalogue::Catalogue(const Sweep& sweep, bool create)
   const fs::path file = db::Database::file_in(out);
   if (create) {
     std::error_code ec;
-    fs::create_directories(out / "runs", ec);
+    fs::create_directories(out, ec);
     if (ec || ::access(out.c_str(), W_OK) != 0)
       throw std::invalid_argument(sweep.file.string() + ": [study] output = " + out.string() +
                                   ": cannot create or write this directory (" +
                                   (ec ? ec.message() : std::string("permission denied")) + ")");
+    // The database first: one of a newer schema is refused before anything else is created.
     db_ = std::make_unique<db::Database>(file, db::OpenMode::read_write);
+    fs::create_directories(out / "runs");
   } else {
     if (!fs::exists(file))
       throw std::invalid_argument(file.string() + ": no results yet; run `study run " + sweep.file.string() +

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <thread>
 
+#include <sqlite3.h>
+
 #include "process.h"
 #include "rng.h"
 
@@ -166,4 +168,30 @@ TEST(Study, BadSweepIsExit2AndLeavesResultsUntouched) {
   EXPECT_NE(err.find("duraton"), std::string::npos) << err;
   EXPECT_NE(err.find("duration"), std::string::npos) << err;  // the suggestion
   EXPECT_EQ(fs::last_write_time(d / "tiny-results" / "results.sqlite"), before);
+}
+
+TEST(Study, UnwritableOutputDirectoryIsExit2) {
+  // A path through a plain file can never be created, whoever runs the test (root included).
+  const fs::path d = study_dir("unwritable", "output = \"tiny-results\"", "output = \"blocker/tiny-results\"");
+  std::ofstream(d / "blocker") << "a file, not a directory\n";
+  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string()}), 2);
+  const std::string err = slurp(d / "study.out");
+  EXPECT_NE(err.find("blocker/tiny-results"), std::string::npos) << err;
+  EXPECT_EQ(slurp(d / "blocker"), "a file, not a directory\n");
+}
+
+TEST(Study, DatabaseOfANewerSchemaIsExit2AndUntouched) {
+  const fs::path d = study_dir("newer-schema");
+  fs::create_directories(d / "tiny-results");
+  const fs::path file = d / "tiny-results" / "results.sqlite";
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(file.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "CREATE TABLE future(x); PRAGMA user_version = 99;", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  const std::string before = slurp(file);
+  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string()}), 2);
+  const std::string err = slurp(d / "study.out");
+  EXPECT_NE(err.find("schema version 99"), std::string::npos) << err;
+  EXPECT_EQ(slurp(file), before);
+  EXPECT_FALSE(fs::exists(d / "tiny-results" / "runs")) << "nothing may be created next to it either";
 }
