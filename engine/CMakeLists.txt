@@ -1,5 +1,6 @@
 add_library(segwave_engine
   checkpoint.cpp
+  snapshot.cpp
   params.cpp
   state.cpp
   neighbor.cpp

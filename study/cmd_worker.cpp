@@ -17,6 +17,8 @@ int cmd_worker(const std::vector<std::string>& args) {
        "simulated seconds between checkpoints (0 = off)")
       ("checkpoint-wall", po::value(&o.checkpoint_wall)->default_value(o.checkpoint_wall),
        "wall-clock seconds between checkpoints (0 = off)")
+      ("snapshot-interval", po::value(&o.snapshot_interval)->default_value(o.snapshot_interval),
+       "simulated seconds between snapshots in RUN_DIR/snapshots/, with snapshots.xdmf for ParaView (0 = off)")
       ("keep", po::value(&o.keep)->default_value(o.keep), "checkpoints kept")
       ("threads", po::value(&o.threads)->default_value(o.threads), "OpenMP threads (0 = default)")
       ("allow-version-change", po::bool_switch(&o.allow_version_change),

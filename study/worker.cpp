@@ -15,6 +15,7 @@
 #include "observations.h"
 #include "scene.h"
 #include "simulation.h"
+#include "snapshot.h"
 #include "version.h"
 
 namespace segwave {
@@ -80,6 +81,9 @@ int run_worker(const WorkerOptions& o) {
   if (o.checkpoint_interval < 0 || o.checkpoint_wall < 0)
     throw std::invalid_argument("checkpoint intervals must be >= 0 (0 = off)");
   if (o.keep < 1) throw std::invalid_argument("--keep = " + std::to_string(o.keep) + ": must be >= 1");
+  if (!(o.snapshot_interval >= 0) || !std::isfinite(o.snapshot_interval))
+    throw std::invalid_argument("--snapshot-interval = " + fmt("%g", o.snapshot_interval) +
+                                ": must be >= 0 [s] (0 = off)");
 
   SimulationParams params = params_from_canonical_text(read_file(o.run_dir / kParamsFile));
   params.numerics.threads = o.threads;
@@ -109,6 +113,20 @@ int run_worker(const WorkerOptions& o) {
     log.line("warning: " + msg + "; resuming anyway (--allow-version-change)");
   }
   std::optional<Simulation> sim;
+  // Snapshot j at step llround(j * interval / dt), like the samples; each one refreshes the XDMF.
+  // Written before a checkpoint of the same step, so a resumed run has every snapshot up to its step.
+  int64_t next_snapshot = 0;
+  const auto snapshot_step = [&](int64_t j) {
+    return std::llround(static_cast<double>(j) * o.snapshot_interval / sim->constants().dt);
+  };
+  const auto snapshot = [&] {
+    const std::filesystem::path file = write_snapshot(o.run_dir / kSnapshotDir, sim->state());
+    std::vector<std::string> skipped;
+    write_xdmf_series(o.run_dir / kSnapshotDir, &skipped);
+    for (const auto& w : skipped) log.line("warning: " + w);
+    log.line("snapshot " + file.filename().string() + " (t = " + fmt("%.6g", sim->state().time) + " s)");
+    while (snapshot_step(next_snapshot) <= sim->state().step) ++next_snapshot;
+  };
   if (resumed) {
     resumed->params.numerics.threads = o.threads;
     sim.emplace(std::move(*resumed));
@@ -122,8 +140,11 @@ int run_worker(const WorkerOptions& o) {
     log.line("settled " + std::to_string(sim->state().size()) + " particles in " + fmt("%.4g", rep.time) +
              " s simulated (" + std::to_string(rep.steps) + " steps)");
     record_sample(*sim);  // t = 0
+    if (o.snapshot_interval > 0) snapshot();
     store.write(sim->state());
   }
+  if (o.snapshot_interval > 0)
+    while (snapshot_step(next_snapshot) <= sim->state().step) ++next_snapshot;
   for (const auto& w : sim->warnings()) log.line(w);
 
   const double dt = sim->constants().dt;
@@ -171,6 +192,7 @@ int run_worker(const WorkerOptions& o) {
     sim->step();
     const SimulationState& s = sim->state();
     if (s.step == sample_step(s.observations.samples())) record_sample(*sim);
+    if (o.snapshot_interval > 0 && s.step == snapshot_step(next_snapshot)) snapshot();
     const bool on_interval = ckpt_steps > 0 && s.step % ckpt_steps == 0;
     const bool on_wall = o.checkpoint_wall > 0 && wall() - last_ckpt_wall >= o.checkpoint_wall;
     if ((on_interval || on_wall) && s.step < total_steps) checkpoint(on_interval ? "interval" : "wall clock");

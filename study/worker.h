@@ -17,6 +17,7 @@ struct WorkerOptions {
   double duration = 10.0;            // simulated time after rotation starts [s]
   double checkpoint_interval = 1.0;  // simulated seconds between checkpoints (0 = off)
   double checkpoint_wall = 600.0;    // wall-clock seconds between checkpoints (0 = off)
+  double snapshot_interval = 0;      // simulated seconds between snapshots (0 = off), in snapshots/
   int keep = 3;                      // checkpoints kept
   int threads = 0;                   // OpenMP threads (0 = default)
   bool allow_version_change = false; // resume a checkpoint written by another engine version
@@ -30,5 +31,6 @@ int run_worker(const WorkerOptions& options);
 inline constexpr const char* kParamsFile = "params.txt";
 inline constexpr const char* kLogFile = "run.log";
 inline constexpr const char* kProgressFile = "progress.txt";
+inline constexpr const char* kSnapshotDir = "snapshots";  // snapshot-<step>.h5 and snapshots.xdmf
 
 }  // namespace segwave

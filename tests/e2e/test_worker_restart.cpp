@@ -10,12 +10,14 @@
 #include <sstream>
 #include <thread>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "checkpoint.h"
 #include "process.h"
 #include "rng.h"
 #include "simulation.h"
+#include "snapshot.h"
 
 using namespace segwave;
 namespace fs = std::filesystem;
@@ -247,4 +249,67 @@ TEST(Worker, CheckpointOfAnotherRunIsRefusedAndLeftAlone) {
   EXPECT_NE(slurp(d / "worker.out").find(params_hash(tiny_drum())), std::string::npos) << slurp(d / "worker.out");
   EXPECT_EQ(fs::file_size(d / r.step0.filename()), before);
   EXPECT_EQ(CheckpointStore(d).list().size(), 1u);
+}
+
+// Inode of a file: a file replaced by rename gets a new one.
+ino_t inode(const fs::path& p) {
+  struct stat st {};
+  return ::stat(p.c_str(), &st) == 0 ? st.st_ino : 0;
+}
+
+std::vector<char> bytes_of(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+TEST(Worker, SnapshotsAtTheRequestedStepsAreRewrittenIdenticallyAfterAResume) {
+  constexpr double kSnapshotEvery = 0.01;  // t = 0, 0.01, ..., 0.06 s: 7 snapshots
+  const auto run_with_snapshots = [](const fs::path& d, double duration) {
+    std::vector<std::string> args = worker_args(d, duration, /*keep=*/1000);
+    args.insert(args.end(), {"--snapshot-interval", std::to_string(kSnapshotEvery)});
+    return e2e::wait_exit(e2e::spawn(args, (d / "worker.out").string()));
+  };
+  const fs::path a = fresh_dir("snapshots-straight");
+  ASSERT_EQ(run_with_snapshots(a, kDuration), 0) << slurp(a / "worker.out");
+  const SimulationState final_state = newest(a);
+  expect_same_run(reference().final_state, final_state);  // snapshots do not change the run
+  const double dt = Simulation(SimulationState(final_state)).constants().dt;
+  const auto step_of = [&](int j) { return std::llround(j * kSnapshotEvery / dt); };
+  const auto name_of = [](int64_t step) {
+    char name[64];
+    std::snprintf(name, sizeof name, "snapshot-%012lld.h5", static_cast<long long>(step));
+    return std::string(name);
+  };
+  std::vector<fs::path> expected;
+  for (int j = 0; j <= 6; ++j) expected.push_back(a / "snapshots" / name_of(step_of(j)));
+  ASSERT_EQ(list_snapshots(a / "snapshots"), expected);
+  // The XDMF lists them in step order; the last one is the final state.
+  const std::string xdmf = slurp(a / "snapshots" / kXdmfSeriesFile);
+  std::size_t at = 0;
+  for (const fs::path& f : expected) {
+    at = xdmf.find(f.filename().string() + ":/particles/all/position/value", at);
+    ASSERT_NE(at, std::string::npos) << f.filename() << " missing or out of order in\n" << xdmf;
+  }
+  const Snapshot last = read_snapshot(expected.back());
+  EXPECT_EQ(last.step, final_state.step);
+  EXPECT_TRUE(same_bits(last.position, final_state.position));
+
+  // A second run stops a few steps after snapshot 3; its checkpoints from snapshot 3 on are
+  // removed, so the next process resumes before snapshot 3 and writes it again.
+  const fs::path b = dir_from_settled_bed("snapshots-resumed");
+  ASSERT_EQ(run_with_snapshots(b, (static_cast<double>(step_of(3)) + 5.25) * dt), 0) << slurp(b / "worker.out");
+  const fs::path third = b / "snapshots" / name_of(step_of(3));
+  ASSERT_TRUE(fs::exists(third));
+  const ino_t before = inode(third);
+  for (const fs::path& c : CheckpointStore(b).list())
+    if (read_checkpoint(c).step >= step_of(3)) fs::remove(c);
+  ASSERT_EQ(run_with_snapshots(b, kDuration), 0) << slurp(b / "worker.out");
+  EXPECT_NE(inode(third), before) << "snapshot 3 was not written again";
+  // Resumed at step 0 (the settled bed), the run writes snapshots after step 0 only.
+  EXPECT_FALSE(fs::exists(b / "snapshots" / name_of(0)));
+  for (int j = 1; j <= 6; ++j) {
+    const std::string name = name_of(step_of(j));
+    EXPECT_EQ(bytes_of(b / "snapshots" / name), bytes_of(a / "snapshots" / name)) << name << " differs";
+  }
+  EXPECT_EQ(list_snapshots(b / "snapshots").size(), 6u);
 }
