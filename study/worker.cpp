@@ -13,6 +13,7 @@
 #include "checkpoint.h"
 #include "cli_util.h"
 #include "observations.h"
+#include "run_dir.h"
 #include "scene.h"
 #include "simulation.h"
 #include "snapshot.h"
@@ -89,6 +90,9 @@ int run_worker(const WorkerOptions& o) {
   params.numerics.threads = o.threads;
   validate(params);
   const std::string hash = params_hash(params);
+  // One worker per run at a time: a worker left over from a killed manager finishes its
+  // checkpoint before a new one continues (the lock waits for it).
+  const RunLock lock(o.run_dir);
   RunLog log(o.run_dir / kLogFile);
   CheckpointStore store(o.run_dir, o.keep);
 
