@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -194,4 +195,47 @@ TEST(Study, DatabaseOfANewerSchemaIsExit2AndUntouched) {
   EXPECT_NE(err.find("schema version 99"), std::string::npos) << err;
   EXPECT_EQ(slurp(file), before);
   EXPECT_FALSE(fs::exists(d / "tiny-results" / "runs")) << "nothing may be created next to it either";
+}
+
+TEST(Study, AFailingRunKeepsItsErrorAndTheOthersStillRun) {
+  // An overlap limit no contact can meet: every run stops with a blow-up error at its first
+  // contact; the manager records each failure and still runs the others.
+  const fs::path d = study_dir("failing", "[run]", "[numerics]\nblowup_overlap_fraction = 1e-9\n\n[run]");
+  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string()}), 1) << slurp(d / "study.out");
+  EXPECT_EQ(study(d, {"status", (d / "tiny.toml").string()}, "status.out"), 0);
+  const std::string status = slurp(d / "status.out");
+  const std::regex failed(" failed ");
+  EXPECT_EQ(std::distance(std::sregex_iterator(status.begin(), status.end(), failed), std::sregex_iterator()), 3)
+      << status;
+  EXPECT_NE(status.find("blew up"), std::string::npos) << status;
+}
+
+// Pid of a running `study worker` process whose command line names `dir`; -1 if none.
+pid_t find_worker(const fs::path& dir) {
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::string cmd = slurp(e.path() / "cmdline");
+    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
+    if (cmd.find(" worker ") != std::string::npos && cmd.find(dir.string()) != std::string::npos)
+      return static_cast<pid_t>(std::stol(name));
+  }
+  return -1;
+}
+
+TEST(Study, AWorkerKilledBehindTheManagersBackIsResumed) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("dead-worker");
+  e2e::Child c = e2e::spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string()}, (d / "study.out").string());
+  pid_t victim = -1;
+  for (int k = 0; k < 2000 && victim < 0; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    victim = find_worker(d);
+  }
+  ASSERT_GT(victim, 0) << "no worker appeared";
+  std::this_thread::sleep_for(std::chrono::duration<double>(0.1 * r.wall_seconds));
+  kill(victim, SIGKILL);
+  EXPECT_EQ(e2e::wait_exit(c), 0) << slurp(d / "study.out");
+  EXPECT_NE(slurp(d / "study.out").find("died (signal 9); resuming it"), std::string::npos) << slurp(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
 }
