@@ -10,35 +10,10 @@ usage: plot_fig2.py RESULTS.sqlite [--out fig2.png] [--logx]
 """
 import argparse
 import math
-import pathlib
-import sqlite3
-import sys
 
-APPLICATION_ID = 0x53475756  # "SGWV", set by db/database.cpp
-SCHEMA_VERSION = 1
+from segwave_results import fail, open_results
+
 REGION_BOUNDARY = 0.8  # the paper's dotted line between regions B and A
-
-
-def fail(message):
-    sys.exit(f"{pathlib.Path(sys.argv[0]).name}: error: {message}")
-
-
-def open_results(path):
-    """The database read-only; exits with a message if it is missing or not a segwave one."""
-    p = pathlib.Path(path)
-    if not p.is_file():
-        fail(f"no results database at {path}")
-    try:
-        db = sqlite3.connect(p.resolve().as_uri() + "?mode=ro", uri=True)
-        app_id = db.execute("PRAGMA application_id").fetchone()[0]
-        version = db.execute("PRAGMA user_version").fetchone()[0]
-    except sqlite3.DatabaseError as e:
-        fail(f"{path} is not a readable SQLite database ({e})")
-    if app_id != APPLICATION_ID:
-        fail(f"{path} is not a segwave results database")
-    if version > SCHEMA_VERSION:
-        fail(f"{path} has schema version {version}; this script understands up to {SCHEMA_VERSION}")
-    return db
 
 
 def fig2_rows(db):
