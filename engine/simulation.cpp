@@ -1,5 +1,6 @@
 #include "simulation.h"
 
+#include <emmintrin.h>
 #include <omp.h>
 
 #include <algorithm>
@@ -413,8 +414,88 @@ void Simulation::compute_forces(double wall_omega, Update update) {
       touching[n_touching] = slot;
       n_touching += hit;
     }
-    // (b) The contacts, without data-dependent branches.
-    for (int k = 0; k < n_touching; ++k) {
+    // (b) The contacts, without data-dependent branches: two at a time in the two lanes of
+    // SSE2 registers, the last odd one alone. Each lane performs exactly the operations of the
+    // scalar code below (IEEE basic operations are exact per lane), so the results are the
+    // same bits; the sums then take the contacts in list order.
+    int k = 0;
+    for (; k + 1 < n_touching; k += 2) {
+      const int slot_a = touching[k], slot_b = touching[k + 1];
+      const int ja = partner[slot_a], jb = partner[slot_b];
+      const int kind_a = si + sp[ja], kind_b = si + sp[jb];
+      const auto pair = [](double lo, double hi) { return _mm_set_pd(hi, lo); };
+      const auto bcast = [](double v) { return _mm_set1_pd(v); };
+      const __m128d d0 = _mm_sub_pd(bcast(xi0), pair(X[3 * ja], X[3 * jb]));
+      const __m128d d1 = _mm_sub_pd(bcast(xi1), pair(X[3 * ja + 1], X[3 * jb + 1]));
+      const __m128d d2 = _mm_sub_pd(bcast(xi2), pair(X[3 * ja + 2], X[3 * jb + 2]));
+      const __m128d dist_sq = _mm_add_pd(_mm_add_pd(_mm_mul_pd(d0, d0), _mm_mul_pd(d1, d1)), _mm_mul_pd(d2, d2));
+      const __m128d r_sum = pair(contact_distance[kind_a], contact_distance[kind_b]);
+      const __m128d rj = pair(radius_of[sp[ja]], radius_of[sp[jb]]);
+      const __m128d dist = _mm_sqrt_pd(dist_sq);
+      const __m128d inv_dist = _mm_div_pd(bcast(1.0), dist);
+      const __m128d n0 = _mm_mul_pd(d0, inv_dist), n1 = _mm_mul_pd(d1, inv_dist), n2 = _mm_mul_pd(d2, inv_dist);
+      const __m128d overlap = _mm_sub_pd(r_sum, dist);
+      const __m128d ri_v = bcast(ri);
+      const __m128d a0 = _mm_add_pd(_mm_mul_pd(ri_v, bcast(wi0)), _mm_mul_pd(rj, pair(W[3 * ja], W[3 * jb])));
+      const __m128d a1 = _mm_add_pd(_mm_mul_pd(ri_v, bcast(wi1)), _mm_mul_pd(rj, pair(W[3 * ja + 1], W[3 * jb + 1])));
+      const __m128d a2 = _mm_add_pd(_mm_mul_pd(ri_v, bcast(wi2)), _mm_mul_pd(rj, pair(W[3 * ja + 2], W[3 * jb + 2])));
+      const __m128d u0 = _mm_sub_pd(_mm_sub_pd(bcast(vi0), pair(V[3 * ja], V[3 * jb])),
+                                    _mm_sub_pd(_mm_mul_pd(a1, n2), _mm_mul_pd(a2, n1)));
+      const __m128d u1 = _mm_sub_pd(_mm_sub_pd(bcast(vi1), pair(V[3 * ja + 1], V[3 * jb + 1])),
+                                    _mm_sub_pd(_mm_mul_pd(a2, n0), _mm_mul_pd(a0, n2)));
+      const __m128d u2 = _mm_sub_pd(_mm_sub_pd(bcast(vi2), pair(V[3 * ja + 2], V[3 * jb + 2])),
+                                    _mm_sub_pd(_mm_mul_pd(a0, n1), _mm_mul_pd(a1, n0)));
+      const __m128d vn = _mm_add_pd(_mm_add_pd(_mm_mul_pd(u0, n0), _mm_mul_pd(u1, n1)), _mm_mul_pd(u2, n2));
+      const __m128d fsd = _mm_sub_pd(_mm_mul_pd(bcast(k_n), overlap),
+                                     _mm_mul_pd(pair(gamma_n[kind_a], gamma_n[kind_b]), vn));
+      // f_n = (clip && fsd < 0) ? +0 : fsd, as the scalar code (-0 stays -0).
+      const __m128d pulls = clip ? _mm_cmplt_pd(fsd, _mm_setzero_pd()) : _mm_setzero_pd();
+      const __m128d f_n = _mm_andnot_pd(pulls, fsd);
+      const __m128d sign = bcast(-0.0);
+      const __m128d g_s = pair(gamma_s[kind_a], gamma_s[kind_b]);
+      const __m128d t0 = _mm_xor_pd(sign, _mm_mul_pd(g_s, _mm_sub_pd(u0, _mm_mul_pd(vn, n0))));
+      const __m128d t1 = _mm_xor_pd(sign, _mm_mul_pd(g_s, _mm_sub_pd(u1, _mm_mul_pd(vn, n1))));
+      const __m128d t2 = _mm_xor_pd(sign, _mm_mul_pd(g_s, _mm_sub_pd(u2, _mm_mul_pd(vn, n2))));
+      const __m128d cap = _mm_mul_pd(bcast(mu_pp), _mm_andnot_pd(sign, f_n));
+      const __m128d t_sq = _mm_add_pd(_mm_add_pd(_mm_mul_pd(t0, t0), _mm_mul_pd(t1, t1)), _mm_mul_pd(t2, t2));
+      const __m128d sliding_scale = _mm_div_pd(cap, _mm_sqrt_pd(t_sq));
+      const __m128d sliding = _mm_cmpgt_pd(t_sq, _mm_mul_pd(cap, cap));
+      const __m128d scale = _mm_or_pd(_mm_and_pd(sliding, sliding_scale), _mm_andnot_pd(sliding, bcast(1.0)));
+      const __m128d ft0 = _mm_mul_pd(t0, scale), ft1 = _mm_mul_pd(t1, scale), ft2 = _mm_mul_pd(t2, scale);
+      const __m128d f0 = _mm_add_pd(_mm_mul_pd(f_n, n0), ft0);
+      const __m128d f1 = _mm_add_pd(_mm_mul_pd(f_n, n1), ft1);
+      const __m128d f2 = _mm_add_pd(_mm_mul_pd(f_n, n2), ft2);
+      const __m128d c0 = _mm_sub_pd(_mm_mul_pd(n1, ft2), _mm_mul_pd(n2, ft1));
+      const __m128d c1 = _mm_sub_pd(_mm_mul_pd(n2, ft0), _mm_mul_pd(n0, ft2));
+      const __m128d c2 = _mm_sub_pd(_mm_mul_pd(n0, ft1), _mm_mul_pd(n1, ft0));
+      alignas(16) double F0[2], F1[2], F2[2], C0[2], C1[2], C2[2], OV[2];
+      _mm_store_pd(F0, f0);
+      _mm_store_pd(F1, f1);
+      _mm_store_pd(F2, f2);
+      _mm_store_pd(C0, c0);
+      _mm_store_pd(C1, c1);
+      _mm_store_pd(C2, c2);
+      _mm_store_pd(OV, overlap);
+      const int slots[2] = {slot_a, slot_b};
+      const int kinds[2] = {kind_a, kind_b};
+      for (int lane = 0; lane < 2; ++lane) {
+        const int slot = slots[lane];
+        SF[3 * slot] = F0[lane];
+        SF[3 * slot + 1] = F1[lane];
+        SF[3 * slot + 2] = F2[lane];
+        SC[3 * slot] = C0[lane];
+        SC[3 * slot + 1] = C1[lane];
+        SC[3 * slot + 2] = C2[lane];
+        fs0 += F0[lane];
+        fs1 += F1[lane];
+        fs2 += F2[lane];
+        cs0 += C0[lane];
+        cs1 += C1[lane];
+        cs2 += C2[lane];
+        max_ratio = std::max(max_ratio, OV[lane] * inv_min_radius[kinds[lane]]);
+      }
+    }
+    for (; k < n_touching; ++k) {
       const int slot = touching[k];
       const int j = partner[slot];
       const int kind = si + sp[j];
