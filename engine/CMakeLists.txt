@@ -13,6 +13,6 @@ add_library(segwave_engine
 )
 target_include_directories(segwave_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${SEGWAVE_GENERATED})
 target_link_libraries(segwave_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
-# HDF5 stays inside checkpoint.cpp and snapshot.cpp: linked privately, its headers not exported.
+# HDF5 stays inside checkpoint.cpp and snapshot.cpp (and their internal hdf5_support.h): linked privately, its headers not exported.
 target_link_libraries(segwave_engine PRIVATE hdf5::hdf5)
 add_dependencies(segwave_engine segwave_version)
