@@ -125,6 +125,9 @@ void build_neighbor_list(const CellGrid& grid, const std::vector<Eigen::Vector3d
   for (std::size_t t = 0; t < block.size(); ++t)
     if (block_first[t] < n) std::copy(block[t].begin(), block[t].end(), out.partner.begin() + out.row_start[block_first[t]]);
 
+  out.row_of.resize(out.partner.size());
+  for (int i = 0; i < n; ++i) std::fill(out.row_of.begin() + out.row_start[i], out.row_of.begin() + out.row_start[i + 1], i);
+
   // Reverse index, slots ascending for each partner.
   out.rev_start.assign(n + 1, 0);
   for (int32_t j : out.partner) ++out.rev_start[j + 1];

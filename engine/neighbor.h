@@ -25,6 +25,7 @@ CellGrid make_grid(double radius, double length, double min_cell);
 struct NeighborList {
   std::vector<int32_t> row_start;   // N + 1 offsets into `partner`
   std::vector<int32_t> partner;     // j of each slot (j > row particle)
+  std::vector<int32_t> row_of;      // i of each slot (the row it belongs to)
   std::vector<int32_t> rev_start;   // N + 1 offsets into `rev_slot`
   std::vector<int32_t> rev_slot;    // slots whose partner is this particle
 

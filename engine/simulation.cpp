@@ -1,6 +1,5 @@
 #include "simulation.h"
 
-#include <emmintrin.h>
 #include <omp.h>
 
 #include <algorithm>
@@ -14,6 +13,7 @@
 #include <sstream>
 
 #include "contact_law.h"
+#include "pair_kernel.h"
 
 namespace segwave {
 
@@ -23,9 +23,6 @@ const char* kSpeciesName[kNumSpecies] = {"small", "large"};
 const char* kPairName[3] = {"small-small", "small-large", "large-large"};
 
 
-// Longest neighbour row the pair pass handles (a row holds partners with a larger index within
-// r_i + r_j + skin: at most a few dozen in any packing of two sizes); checked at list builds.
-constexpr int kMaxRow = 256;
 
 std::string fmt(double v) {
   char buf[40];
@@ -196,6 +193,10 @@ double kinetic_energy(const SimulationState& s, const DerivedConstants& c) {
   return sum / static_cast<double>(s.size());
 }
 
+static int thread_count(const SimulationParams& p) {
+  return p.numerics.threads > 0 ? p.numerics.threads : omp_get_max_threads();
+}
+
 Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
   validate(state_.params);
   const std::size_t n = state_.size();
@@ -208,6 +209,12 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
     present[sp] = true;
   }
   c_ = derive_constants(state_.params, present);
+  kernel_ = &detail::select_pair_kernel();
+  {
+    const int nt = thread_count(state_.params);
+    load_.assign(nt, ThreadLoad{});
+    for (auto& share : share_) share.assign(nt, 1.0 / nt);
+  }
 
   for (const StabilityLimit& lim : stability_limits(c_)) {
     if (lim.value < lim.limit) continue;
@@ -245,9 +252,7 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
   max_disp_sq_ = max_displacement_sq();
 }
 
-static int thread_count(const SimulationParams& p) {
-  return p.numerics.threads > 0 ? p.numerics.threads : omp_get_max_threads();
-}
+const char* Simulation::simd_kernel() const { return kernel_->name; }
 
 void Simulation::rebuild_neighbors(bool resort) {
   const double t0 = omp_get_wtime();
@@ -278,46 +283,88 @@ void Simulation::rebuild_neighbors(bool resort) {
     ++state_.neighbor_builds;
   }
   build_neighbor_list(grid, state_.reference_position, state_.radius, c_.skin, thread_count(state_.params), list_);
-  constexpr int64_t kBaseWork = 4;  // walls, gravity and the update, in units of one slot
-  work_prefix_.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    work_prefix_[i + 1] = work_prefix_[i] + kBaseWork + (list_.row_start[i + 1] - list_.row_start[i]) +
-                          (list_.rev_start[i + 1] - list_.rev_start[i]);
+  // Work estimates per particle, in units of one list slot: the pair pass tests its row's
+  // slots; the particle passes gather its reverse slots and do walls, gravity and the update.
+  constexpr int64_t kRowWork = 1, kParticleWork = 4;
+  for (auto& p : work_prefix_) p.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    work_prefix_[kPairPass][i + 1] = work_prefix_[kPairPass][i] + kRowWork + (list_.row_start[i + 1] - list_.row_start[i]);
+    work_prefix_[kParticlePass][i + 1] =
+        work_prefix_[kParticlePass][i] + kParticleWork + (list_.rev_start[i + 1] - list_.rev_start[i]);
+  }
   // Inactive slots are read with weight 0 by the gather, so they must hold finite values.
   const std::size_t slots = list_.slots();
   slot_force_.resize(slots);
   slot_cross_.resize(slots);
   slot_active_.resize(slots);
+  slot_kind_.resize(slots);
 #pragma omp parallel for schedule(static) num_threads(thread_count(state_.params))
   for (std::size_t k = 0; k < slots; ++k) {
     slot_force_[k].setZero();
     slot_cross_[k].setZero();
     slot_active_[k] = 0;
+    slot_kind_[k] = static_cast<uint8_t>(state_.species[list_.row_of[k]] + state_.species[list_.partner[k]]);
   }
-  for (std::size_t i = 0; i + 1 < list_.row_start.size(); ++i)
-    if (list_.row_start[i + 1] - list_.row_start[i] > kMaxRow)
-      throw BlowUpError("neighbour list: particle id " + std::to_string(state_.id[i]) + " has " +
-                        std::to_string(list_.row_start[i + 1] - list_.row_start[i]) +
-                        " neighbours within the skin, more than any physical packing allows (" +
-                        std::to_string(kMaxRow) + ")");
   max_disp_sq_ = 0.0;
   timings_.rebuild += omp_get_wtime() - t0;
 }
 
 // Each thread of the team owns one contiguous block of particles in every loop of the step, so
 // the positions and velocities it writes are the ones it reads next (measured: interleaved
-// chunks made two threads slower than one when the two cores sit far apart). Blocks hold equal
-// shares of the work estimate (neighbour slots + kBaseWork per particle). Each particle's
+// chunks made two threads slower than one when the two cores sit far apart). The blocks split
+// each pass's work estimate in the proportions share_[pass], which rebalance() adapts to the
+// measured speed of each thread (a shared host's cores do not run alike). Each particle's
 // arithmetic is the same whichever thread does it: results do not depend on the split.
-std::pair<int, int> Simulation::thread_rows() const {
+std::pair<int, int> Simulation::thread_rows(Pass pass) const {
   const int t = omp_get_thread_num(), team = omp_get_num_threads();
-  const int64_t total = work_prefix_.back();
+  const std::vector<int64_t>& prefix = work_prefix_[pass];
+  const std::vector<double>& share = share_[pass];
+  const double total = static_cast<double>(prefix.back());
   const auto start = [&](int k) {
-    if (k >= team) return static_cast<int>(work_prefix_.size()) - 1;
-    const int64_t target = total * k / team;
-    return static_cast<int>(std::lower_bound(work_prefix_.begin(), work_prefix_.end(), target) - work_prefix_.begin());
+    if (k >= team) return static_cast<int>(prefix.size()) - 1;
+    double before = 0.0;
+    if (static_cast<int>(share.size()) == team) {
+      for (int m = 0; m < k; ++m) before += share[m];
+    } else {
+      before = static_cast<double>(k) / team;
+    }
+    const auto target = static_cast<int64_t>(total * before);
+    return static_cast<int>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
   };
   return {start(t), start(t + 1)};
+}
+
+void Simulation::record_load(Pass pass, std::pair<int, int> rows, double seconds) {
+  const auto t = static_cast<std::size_t>(omp_get_thread_num());
+  if (t >= load_.size()) return;
+  load_[t].busy[pass] += seconds;
+  load_[t].work[pass] += static_cast<double>(work_prefix_[pass][rows.second] - work_prefix_[pass][rows.first]);
+}
+
+void Simulation::rebalance() {
+  for (int pass = 0; pass < kNumPasses; ++pass) {
+    std::vector<double>& share = share_[pass];
+    if (share.size() != load_.size() || share.size() < 2) continue;
+    std::vector<double> rate(share.size());
+    double sum = 0.0;
+    bool measured = true;
+    for (std::size_t t = 0; t < share.size(); ++t) {
+      measured = measured && load_[t].busy[pass] > 0.0 && load_[t].work[pass] > 0.0;
+      rate[t] = measured ? load_[t].work[pass] / load_[t].busy[pass] : 0.0;
+      sum += rate[t];
+    }
+    if (!measured || !(sum > 0.0)) continue;
+    // Half-way towards the shares that would have balanced the last interval, and never
+    // below a tenth of an even share, so a thread stalled once by the host is not starved.
+    const double floor_share = 0.1 / static_cast<double>(share.size());
+    double norm = 0.0;
+    for (std::size_t t = 0; t < share.size(); ++t) {
+      share[t] = std::max(floor_share, 0.5 * share[t] + 0.5 * rate[t] / sum);
+      norm += share[t];
+    }
+    for (double& x : share) x /= norm;
+  }
+  for (ThreadLoad& l : load_) l = ThreadLoad{};
 }
 
 double Simulation::max_displacement_sq() const {
@@ -357,195 +404,61 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   Vec3* fw = s.force.data();   // pass 1 leaves the row sums here, pass 2 the totals
   Vec3* tw = s.torque.data();  // pass 1: sum of n x F_t of the row; pass 2: the torque
   const int32_t* row_start = list_.row_start.data();
-  const int32_t* partner = list_.partner.data();
-  Vec3* slot_f = slot_force_.data();
-  Vec3* slot_c = slot_cross_.data();
-  uint8_t* active = slot_active_.data();
+  const uint8_t* active = slot_active_.data();
+  const double* SF = slot_force_.data()->data();
+  const double* SC = slot_cross_.data()->data();
 
-  // Per pair kind (species a + b): contact distance and 1 / smaller radius. Every particle has
-  // its species' radius (checked in the constructor), so tables replace per-particle loads.
-  double contact_distance[3], inv_min_radius[3];
-  for (int a = 0; a < kNumSpecies; ++a)
-    for (int b = a; b < kNumSpecies; ++b) {
-      contact_distance[a + b] = c_.radius[a] + c_.radius[b];
-      inv_min_radius[a + b] = 1.0 / std::min(c_.radius[a], c_.radius[b]);
-    }
   int64_t pair_contacts = 0, wall_contacts = 0;
   double max_ratio = 0.0;
   double nonfinite_probe = 0.0;  // 0, or NaN once any value is not finite (order-independent)
 
   const double t_pairs = omp_get_wtime();
-  // Pass 1: every listed pair once; the row particle keeps its own running sum. Written on
-  // plain doubles (a Vec3 is three contiguous doubles) with all constants in locals, so the
-  // compiler keeps them in registers across the slot stores.
+  // Pass 1: every listed pair once (engine/pair_kernel.h); the row particle's sums go to
+  // fw / tw, in slot order.
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
-  const double* X = x->data();
-  const double* V = v->data();
-  const double* W = w->data();
-  double* SF = slot_f->data();
-  double* SC = slot_c->data();
-  double gamma_n[3], gamma_s[3];
-  for (int k = 0; k < 3; ++k) {
-    gamma_n[k] = c_.gamma_n_pp[k];
-    gamma_s[k] = c_.gamma_s_pp[k];
-  }
-  const double radius_of[kNumSpecies] = {c_.radius[0], c_.radius[1]};
+  detail::PairKernelArgs args;
+  args.x = x->data();
+  args.v = v->data();
+  args.w = w->data();
+  args.radius = rad;
+  args.row_of = list_.row_of.data();
+  args.partner = list_.partner.data();
+  args.kind = slot_kind_.data();
+  args.active = slot_active_.data();
+  args.slot_force = slot_force_.data()->data();
+  args.slot_cross = slot_cross_.data()->data();
+  args.row_force = fw->data();
+  args.row_cross = tw->data();
+  for (int a = 0; a < kNumSpecies; ++a)
+    for (int b = a; b < kNumSpecies; ++b) {
+      const double r_sum = c_.radius[a] + c_.radius[b];
+      args.contact_distance[a + b] = r_sum;
+      args.contact_distance_sq[a + b] = r_sum * r_sum;
+      args.inv_min_radius[a + b] = 1.0 / std::min(c_.radius[a], c_.radius[b]);
+      args.gamma_n[a + b] = c_.gamma_n_pp[a + b];
+      args.gamma_s[a + b] = c_.gamma_s_pp[a + b];
+    }
+  args.k_n = k_n;
+  args.mu = mu_pp;
+  args.clip = clip;
+  const detail::PairKernel& kernel = *kernel_;
+  if (touching_.size() < static_cast<std::size_t>(nt)) touching_.resize(nt);
 #pragma omp parallel num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
-  for (const auto [first, last] = thread_rows(); int i : std::views::iota(first, last)) {
-    const double xi0 = X[3 * i], xi1 = X[3 * i + 1], xi2 = X[3 * i + 2];
-    const double vi0 = V[3 * i], vi1 = V[3 * i + 1], vi2 = V[3 * i + 2];
-    const double wi0 = W[3 * i], wi1 = W[3 * i + 1], wi2 = W[3 * i + 2];
-    const int si = sp[i];
-    const double ri = radius_of[si];
-    double fs0 = 0, fs1 = 0, fs2 = 0, cs0 = 0, cs1 = 0, cs2 = 0;
-    // (a) Branch-free distance test of the whole row, compacting the touching slots: the
-    // outcome is unpredictable, and a mispredicted branch would serialise the long contact
-    // arithmetic below.
-    int touching[kMaxRow];
-    int n_touching = 0;
-    const int row_begin = row_start[i], row_end = row_start[i + 1];
-    for (int slot = row_begin; slot < row_end; ++slot) {
-      const int j = partner[slot];
-      const double d0 = xi0 - X[3 * j], d1 = xi1 - X[3 * j + 1], d2 = xi2 - X[3 * j + 2];
-      const double dist_sq = (d0 * d0 + d1 * d1) + d2 * d2;
-      const double r_sum = contact_distance[si + sp[j]];
-      const bool hit = dist_sq < r_sum * r_sum;
-      active[slot] = hit;
-      touching[n_touching] = slot;
-      n_touching += hit;
+  {
+    const double t_start = omp_get_wtime();
+    const auto rows = thread_rows(kPairPass);
+    const auto [first, last] = rows;
+    for (int i = first; i < last; ++i) {
+      fw[i].setZero();
+      tw[i].setZero();
     }
-    // (b) The contacts, without data-dependent branches: two at a time in the two lanes of
-    // SSE2 registers, the last odd one alone. Each lane performs exactly the operations of the
-    // scalar code below (IEEE basic operations are exact per lane), so the results are the
-    // same bits; the sums then take the contacts in list order.
-    int k = 0;
-    for (; k + 1 < n_touching; k += 2) {
-      const int slot_a = touching[k], slot_b = touching[k + 1];
-      const int ja = partner[slot_a], jb = partner[slot_b];
-      const int kind_a = si + sp[ja], kind_b = si + sp[jb];
-      const auto pair = [](double lo, double hi) { return _mm_set_pd(hi, lo); };
-      const auto bcast = [](double v) { return _mm_set1_pd(v); };
-      const __m128d d0 = _mm_sub_pd(bcast(xi0), pair(X[3 * ja], X[3 * jb]));
-      const __m128d d1 = _mm_sub_pd(bcast(xi1), pair(X[3 * ja + 1], X[3 * jb + 1]));
-      const __m128d d2 = _mm_sub_pd(bcast(xi2), pair(X[3 * ja + 2], X[3 * jb + 2]));
-      const __m128d dist_sq = _mm_add_pd(_mm_add_pd(_mm_mul_pd(d0, d0), _mm_mul_pd(d1, d1)), _mm_mul_pd(d2, d2));
-      const __m128d r_sum = pair(contact_distance[kind_a], contact_distance[kind_b]);
-      const __m128d rj = pair(radius_of[sp[ja]], radius_of[sp[jb]]);
-      const __m128d dist = _mm_sqrt_pd(dist_sq);
-      const __m128d inv_dist = _mm_div_pd(bcast(1.0), dist);
-      const __m128d n0 = _mm_mul_pd(d0, inv_dist), n1 = _mm_mul_pd(d1, inv_dist), n2 = _mm_mul_pd(d2, inv_dist);
-      const __m128d overlap = _mm_sub_pd(r_sum, dist);
-      const __m128d ri_v = bcast(ri);
-      const __m128d a0 = _mm_add_pd(_mm_mul_pd(ri_v, bcast(wi0)), _mm_mul_pd(rj, pair(W[3 * ja], W[3 * jb])));
-      const __m128d a1 = _mm_add_pd(_mm_mul_pd(ri_v, bcast(wi1)), _mm_mul_pd(rj, pair(W[3 * ja + 1], W[3 * jb + 1])));
-      const __m128d a2 = _mm_add_pd(_mm_mul_pd(ri_v, bcast(wi2)), _mm_mul_pd(rj, pair(W[3 * ja + 2], W[3 * jb + 2])));
-      const __m128d u0 = _mm_sub_pd(_mm_sub_pd(bcast(vi0), pair(V[3 * ja], V[3 * jb])),
-                                    _mm_sub_pd(_mm_mul_pd(a1, n2), _mm_mul_pd(a2, n1)));
-      const __m128d u1 = _mm_sub_pd(_mm_sub_pd(bcast(vi1), pair(V[3 * ja + 1], V[3 * jb + 1])),
-                                    _mm_sub_pd(_mm_mul_pd(a2, n0), _mm_mul_pd(a0, n2)));
-      const __m128d u2 = _mm_sub_pd(_mm_sub_pd(bcast(vi2), pair(V[3 * ja + 2], V[3 * jb + 2])),
-                                    _mm_sub_pd(_mm_mul_pd(a0, n1), _mm_mul_pd(a1, n0)));
-      const __m128d vn = _mm_add_pd(_mm_add_pd(_mm_mul_pd(u0, n0), _mm_mul_pd(u1, n1)), _mm_mul_pd(u2, n2));
-      const __m128d fsd = _mm_sub_pd(_mm_mul_pd(bcast(k_n), overlap),
-                                     _mm_mul_pd(pair(gamma_n[kind_a], gamma_n[kind_b]), vn));
-      // f_n = (clip && fsd < 0) ? +0 : fsd, as the scalar code (-0 stays -0).
-      const __m128d pulls = clip ? _mm_cmplt_pd(fsd, _mm_setzero_pd()) : _mm_setzero_pd();
-      const __m128d f_n = _mm_andnot_pd(pulls, fsd);
-      const __m128d sign = bcast(-0.0);
-      const __m128d g_s = pair(gamma_s[kind_a], gamma_s[kind_b]);
-      const __m128d t0 = _mm_xor_pd(sign, _mm_mul_pd(g_s, _mm_sub_pd(u0, _mm_mul_pd(vn, n0))));
-      const __m128d t1 = _mm_xor_pd(sign, _mm_mul_pd(g_s, _mm_sub_pd(u1, _mm_mul_pd(vn, n1))));
-      const __m128d t2 = _mm_xor_pd(sign, _mm_mul_pd(g_s, _mm_sub_pd(u2, _mm_mul_pd(vn, n2))));
-      const __m128d cap = _mm_mul_pd(bcast(mu_pp), _mm_andnot_pd(sign, f_n));
-      const __m128d t_sq = _mm_add_pd(_mm_add_pd(_mm_mul_pd(t0, t0), _mm_mul_pd(t1, t1)), _mm_mul_pd(t2, t2));
-      const __m128d sliding_scale = _mm_div_pd(cap, _mm_sqrt_pd(t_sq));
-      const __m128d sliding = _mm_cmpgt_pd(t_sq, _mm_mul_pd(cap, cap));
-      const __m128d scale = _mm_or_pd(_mm_and_pd(sliding, sliding_scale), _mm_andnot_pd(sliding, bcast(1.0)));
-      const __m128d ft0 = _mm_mul_pd(t0, scale), ft1 = _mm_mul_pd(t1, scale), ft2 = _mm_mul_pd(t2, scale);
-      const __m128d f0 = _mm_add_pd(_mm_mul_pd(f_n, n0), ft0);
-      const __m128d f1 = _mm_add_pd(_mm_mul_pd(f_n, n1), ft1);
-      const __m128d f2 = _mm_add_pd(_mm_mul_pd(f_n, n2), ft2);
-      const __m128d c0 = _mm_sub_pd(_mm_mul_pd(n1, ft2), _mm_mul_pd(n2, ft1));
-      const __m128d c1 = _mm_sub_pd(_mm_mul_pd(n2, ft0), _mm_mul_pd(n0, ft2));
-      const __m128d c2 = _mm_sub_pd(_mm_mul_pd(n0, ft1), _mm_mul_pd(n1, ft0));
-      alignas(16) double F0[2], F1[2], F2[2], C0[2], C1[2], C2[2], OV[2];
-      _mm_store_pd(F0, f0);
-      _mm_store_pd(F1, f1);
-      _mm_store_pd(F2, f2);
-      _mm_store_pd(C0, c0);
-      _mm_store_pd(C1, c1);
-      _mm_store_pd(C2, c2);
-      _mm_store_pd(OV, overlap);
-      const int slots[2] = {slot_a, slot_b};
-      const int kinds[2] = {kind_a, kind_b};
-      for (int lane = 0; lane < 2; ++lane) {
-        const int slot = slots[lane];
-        SF[3 * slot] = F0[lane];
-        SF[3 * slot + 1] = F1[lane];
-        SF[3 * slot + 2] = F2[lane];
-        SC[3 * slot] = C0[lane];
-        SC[3 * slot + 1] = C1[lane];
-        SC[3 * slot + 2] = C2[lane];
-        fs0 += F0[lane];
-        fs1 += F1[lane];
-        fs2 += F2[lane];
-        cs0 += C0[lane];
-        cs1 += C1[lane];
-        cs2 += C2[lane];
-        max_ratio = std::max(max_ratio, OV[lane] * inv_min_radius[kinds[lane]]);
-      }
-    }
-    for (; k < n_touching; ++k) {
-      const int slot = touching[k];
-      const int j = partner[slot];
-      const int kind = si + sp[j];
-      const double d0 = xi0 - X[3 * j], d1 = xi1 - X[3 * j + 1], d2 = xi2 - X[3 * j + 2];
-      const double dist_sq = (d0 * d0 + d1 * d1) + d2 * d2;
-      const double r_sum = contact_distance[kind];
-      const double rj = radius_of[sp[j]];
-      const double dist = std::sqrt(dist_sq);
-      const double inv_dist = 1.0 / dist;
-      const double n0 = d0 * inv_dist, n1 = d1 * inv_dist, n2 = d2 * inv_dist;  // from j to i
-      const double overlap = r_sum - dist;
-      // Relative velocity of i with respect to j at the contact point:
-      // u = v_i - v_j - (r_i w_i + r_j w_j) x n.
-      const double a0 = ri * wi0 + rj * W[3 * j], a1 = ri * wi1 + rj * W[3 * j + 1],
-                   a2 = ri * wi2 + rj * W[3 * j + 2];
-      const double u0 = (vi0 - V[3 * j]) - (a1 * n2 - a2 * n1);
-      const double u1 = (vi1 - V[3 * j + 1]) - (a2 * n0 - a0 * n2);
-      const double u2 = (vi2 - V[3 * j + 2]) - (a0 * n1 - a1 * n0);
-      const double normal_speed = (u0 * n0 + u1 * n1) + u2 * n2;
-      const double f_spring_dashpot = k_n * overlap - gamma_n[kind] * normal_speed;
-      const double f_n = (clip && f_spring_dashpot < 0.0) ? 0.0 : f_spring_dashpot;
-      // Viscous tangential force on the slip, capped by Coulomb (scale 1 exactly when below).
-      const double g_s = gamma_s[kind];
-      const double t0 = -(g_s * (u0 - normal_speed * n0));
-      const double t1 = -(g_s * (u1 - normal_speed * n1));
-      const double t2 = -(g_s * (u2 - normal_speed * n2));
-      const double cap = mu_pp * std::abs(f_n);
-      const double t_sq = (t0 * t0 + t1 * t1) + t2 * t2;
-      const double sliding_scale = cap / std::sqrt(t_sq);  // inf or NaN when t_sq = 0: not selected
-      const double scale = t_sq > cap * cap ? sliding_scale : 1.0;
-      const double ft0 = t0 * scale, ft1 = t1 * scale, ft2 = t2 * scale;
-      const double f0 = f_n * n0 + ft0, f1 = f_n * n1 + ft1, f2 = f_n * n2 + ft2;
-      const double c0 = n1 * ft2 - n2 * ft1, c1 = n2 * ft0 - n0 * ft2, c2 = n0 * ft1 - n1 * ft0;  // n x F_t
-      SF[3 * slot] = f0;
-      SF[3 * slot + 1] = f1;
-      SF[3 * slot + 2] = f2;
-      SC[3 * slot] = c0;
-      SC[3 * slot + 1] = c1;
-      SC[3 * slot + 2] = c2;
-      fs0 += f0;
-      fs1 += f1;
-      fs2 += f2;
-      cs0 += c0;
-      cs1 += c1;
-      cs2 += c2;
-      max_ratio = std::max(max_ratio, overlap * inv_min_radius[kind]);
-    }
+    const int64_t slot_begin = row_start[first], slot_end = row_start[last];
+    std::vector<int32_t>& touching = touching_[omp_get_thread_num()];
+    if (touching.size() < static_cast<std::size_t>(slot_end - slot_begin)) touching.resize(slot_end - slot_begin);
+    const int64_t n_touching = kernel.find_touching(args, slot_begin, slot_end, touching.data());
+    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_touching));
     pair_contacts += n_touching;
-    fw[i] = Vec3(fs0, fs1, fs2);
-    tw[i] = Vec3(cs0, cs1, cs2);
+    record_load(kPairPass, rows, omp_get_wtime() - t_start);
   }
 
   const double t_gather = omp_get_wtime();
@@ -563,7 +476,10 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   double max_disp_sq = 0.0;
 #pragma omp parallel num_threads(nt) reduction(+ : wall_contacts) reduction(max : max_ratio, max_disp_sq) \
     reduction(+ : nonfinite_probe)
-  for (const auto [first, last] = thread_rows(); int i : std::views::iota(first, last)) {
+  {
+  const double t_start = omp_get_wtime();
+  const auto rows = thread_rows(kParticlePass);
+  for (const auto [first, last] = rows; int i : std::views::iota(first, last)) {
     // Partner contributions, branch-free: an inactive slot holds a stale (finite) value from
     // an earlier contact, or zero, and is weighted by 0.
     double f0 = fw[i].x(), f1 = fw[i].y(), f2 = fw[i].z();
@@ -681,6 +597,8 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     const Vec3& probe_b = update == Update::none ? t : ww[i];
     nonfinite_probe += (((probe_a.x() + probe_a.y()) + (probe_a.z() + probe_b.x())) + (probe_b.y() + probe_b.z())) * 0.0;
   }
+  record_load(kParticlePass, rows, omp_get_wtime() - t_start);
+  }
   timings_.gather += omp_get_wtime() - t_gather;
   if (update == Update::kick_drift) max_disp_sq_ = max_disp_sq;
   stats_.pair_contacts = pair_contacts;
@@ -707,12 +625,17 @@ void Simulation::step(bool omega_on) {
     double max_disp_sq = 0.0;
     const double t0 = omp_get_wtime();
 #pragma omp parallel num_threads(nt) reduction(max : max_disp_sq)
-    for (const auto [first, last] = thread_rows(); int i : std::views::iota(first, last)) {
-      const int si = sp[i];
-      v[i] += (h * c_.inv_mass[si]) * f[i];
-      w[i] += (h * c_.inv_inertia[si]) * t[i];
-      x[i] += dt * v[i];
-      max_disp_sq = std::max(max_disp_sq, (x[i] - xref[i]).squaredNorm());
+    {
+      const double t_start = omp_get_wtime();
+      const auto rows = thread_rows(kParticlePass);
+      for (const auto [first, last] = rows; int i : std::views::iota(first, last)) {
+        const int si = sp[i];
+        v[i] += (h * c_.inv_mass[si]) * f[i];
+        w[i] += (h * c_.inv_inertia[si]) * t[i];
+        x[i] += dt * v[i];
+        max_disp_sq = std::max(max_disp_sq, (x[i] - xref[i]).squaredNorm());
+      }
+      record_load(kParticlePass, rows, omp_get_wtime() - t_start);
     }
     timings_.integrate += omp_get_wtime() - t0;
     // NaN compares false: a non-finite position forces a rebuild and is caught below.
@@ -721,6 +644,10 @@ void Simulation::step(bool omega_on) {
   } else {
     if (!(max_disp_sq_ <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
     compute_forces(wall_omega, Update::kick_drift);
+  }
+  if (++balance_steps_ == kBalanceInterval) {
+    rebalance();
+    balance_steps_ = 0;
   }
   ++s.step;
   s.time = static_cast<double>(s.step) * c_.dt;

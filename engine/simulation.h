@@ -12,6 +12,10 @@
 
 namespace segwave {
 
+namespace detail {
+struct PairKernel;
+}
+
 // Per-pair-kind and per-species constants derived from SimulationParams. Pair kind of
 // species a, b is a + b (0 small-small, 1 small-large, 2 large-large).
 struct DerivedConstants {
@@ -86,6 +90,8 @@ class Simulation {
   const StepStats& last_stats() const { return stats_; }
   const StepTimings& timings() const { return timings_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
+  // Which pair kernel runs: "sse2" or "avx2" (engine/pair_kernel.h; the same bits either way).
+  const char* simd_kernel() const;
 
   // Restarts the clock at t = 0 (end of settling) without touching particles.
   void reset_clock();
@@ -101,7 +107,12 @@ class Simulation {
   void compute_forces(double wall_omega, Update update);
   [[noreturn]] void report_blowup() const;
   double max_displacement_sq() const;
-  std::pair<int, int> thread_rows() const;  // this OpenMP thread's block of particles
+  // The two ways the particles are split among threads: the pair pass, and the particle
+  // passes (velocity Verlet's opening kick and drift; gather, walls and update).
+  enum Pass { kPairPass = 0, kParticlePass = 1, kNumPasses = 2 };
+  std::pair<int, int> thread_rows(Pass pass) const;  // this OpenMP thread's block of particles
+  void record_load(Pass pass, std::pair<int, int> rows, double seconds);
+  void rebalance();
 
   SimulationState state_;
   DerivedConstants c_;
@@ -113,10 +124,23 @@ class Simulation {
   // state: recomputed every step.
   std::vector<Vec3> slot_force_, slot_cross_;
   std::vector<uint8_t> slot_active_;
+  std::vector<uint8_t> slot_kind_;                // pair kind of each slot (species a + b)
+  std::vector<std::vector<int32_t>> touching_;    // per thread: its touching slots this step
+  const detail::PairKernel* kernel_ = nullptr;    // SSE2 or AVX2 (same bits)
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
-  // Prefix sums of the per-particle work estimate, for the per-thread blocks (rebuilt with the list).
-  std::vector<int64_t> work_prefix_;
+  // Per pass: prefix sums of the per-particle work estimate (rebuilt with the list), and each
+  // thread's share of it. Every kBalanceInterval steps the shares move towards the measured
+  // speed of each thread. Only the split changes, never the arithmetic or its order.
+  std::vector<int64_t> work_prefix_[kNumPasses];
+  std::vector<double> share_[kNumPasses];
+  struct alignas(64) ThreadLoad {
+    double busy[kNumPasses] = {};  // seconds in each pass since the last rebalance
+    double work[kNumPasses] = {};  // work-estimate units done in them
+  };
+  std::vector<ThreadLoad> load_;
+  static constexpr int kBalanceInterval = 32;
+  int balance_steps_ = 0;
   double max_disp_sq_ = 0;
   bool divider_ = false;
   bool bad_value_ = false;       // a non-finite value appeared in the last step

@@ -1,7 +1,10 @@
 // Determinism contract: same inputs, same bits, for any thread count and from run to run.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <cstring>
+#include <stdexcept>
+#include <string>
 
 #include "scene.h"
 #include "small_scene.h"
@@ -49,6 +52,33 @@ TEST(Determinism, OneTwoAndThreeThreadsGiveIdenticalBits) {
   ASSERT_GT(one.neighbor_builds, 5) << "the run must span several neighbour-list rebuilds";
   expect_identical(one, run_small(2, kSteps));
   expect_identical(one, run_small(3, kSteps));
+}
+
+// The pair kernel runs two contacts per instruction on SSE2 and four on AVX2; each lane does
+// the scalar law's operations, so the two must agree to the bit (engine/pair_kernel.h).
+TEST(Determinism, Sse2AndAvx2PairKernelsGiveIdenticalBits) {
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "this CPU has no AVX2";
+  const char* before = std::getenv("SEGWAVE_SIMD");
+  const std::string saved = before ? before : "";
+  setenv("SEGWAVE_SIMD", "sse2", 1);
+  const SimulationState sse2 = run_small(2, kSteps);
+  setenv("SEGWAVE_SIMD", "avx2", 1);
+  const SimulationState avx2 = run_small(3, kSteps);
+  if (before) setenv("SEGWAVE_SIMD", saved.c_str(), 1); else unsetenv("SEGWAVE_SIMD");
+  expect_identical(sse2, avx2);
+}
+
+TEST(Determinism, UnknownSimdKernelIsRefused) {
+  setenv("SEGWAVE_SIMD", "avx9", 1);
+  try {
+    run_small(1, 10);
+    unsetenv("SEGWAVE_SIMD");
+    FAIL() << "SEGWAVE_SIMD=avx9 was accepted";
+  } catch (const std::invalid_argument& e) {
+    unsetenv("SEGWAVE_SIMD");
+    EXPECT_NE(std::string(e.what()).find("SEGWAVE_SIMD = avx9: allowed values are auto, sse2, avx2"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Determinism, SymplecticEulerIsThreadCountIndependentToo) {

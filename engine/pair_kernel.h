@@ -1,0 +1,61 @@
+// The particle-particle contact kernel of the pair pass (internal to the engine).
+//
+// Two steps over one thread's block of half-list slots:
+//   1. find_touching: the distance test of every slot, flat over the block (not row by row, so
+//      that short rows cost no mispredicted loop exits); sets active[slot] and compacts the
+//      touching slots, in slot order, into `touching`.
+//   2. contacts: the contact forces of the touching slots, W at a time in the lanes of a SIMD
+//      register, whatever rows they belong to. Writes the slot's force on the row particle
+//      and n x F_t, and adds both to the row particle's sums in slot order.
+//
+// Every lane performs exactly the IEEE operations of the scalar contact law of
+// docs/physics.md, in the same order, with no fused multiply-add: the results are the same
+// bits for every kernel (SSE2, AVX2) and every thread count. The kernel is chosen once per
+// Simulation from the CPU; SEGWAVE_SIMD=sse2|avx2 forces one (tests compare them bit for bit).
+#pragma once
+
+#include <cstdint>
+
+namespace segwave::detail {
+
+struct PairKernelArgs {
+  const double* x;          // positions, 3 per particle
+  const double* v;          // velocities
+  const double* w;          // angular velocities
+  const double* radius;     // per particle
+  const int32_t* row_of;    // per slot: the row particle i
+  const int32_t* partner;   // per slot: the partner j > i
+  const uint8_t* kind;      // per slot: pair kind (species a + b)
+  uint8_t* active;          // per slot: 1 when touching this step
+  double* slot_force;       // per slot, 3: force on the row particle
+  double* slot_cross;       // per slot, 3: n x F_t
+  double* row_force;        // per particle, 3: sum over its row's contacts (zeroed by the caller)
+  double* row_cross;        // per particle, 3
+  double contact_distance_sq[3];  // (r_a + r_b)^2 per pair kind
+  double contact_distance[3];     // r_a + r_b
+  double inv_min_radius[3];       // 1 / min(r_a, r_b)
+  double gamma_n[3];
+  double gamma_s[3];
+  double k_n = 0;
+  double mu = 0;
+  bool clip = false;
+};
+
+struct PairKernel {
+  const char* name;
+  // Distance test of slots [slot_begin, slot_end); returns the number of touching slots
+  // written to `touching` (room for slot_end - slot_begin entries).
+  int64_t (*find_touching)(const PairKernelArgs& a, int64_t slot_begin, int64_t slot_end, int32_t* touching);
+  // Contacts of touching[0 .. n); returns max overlap / smaller radius over them (0 if none).
+  // Slots must be in increasing order, so that the row sums take them in list order.
+  double (*contacts)(const PairKernelArgs& a, const int32_t* touching, int64_t n);
+};
+
+extern const PairKernel kPairKernelSse2;
+extern const PairKernel kPairKernelAvx2;
+
+// The kernel for a new Simulation: AVX2 where the CPU has it, else SSE2, unless SEGWAVE_SIMD says
+// otherwise (throws std::invalid_argument on an unknown value or an unsupported request).
+const PairKernel& select_pair_kernel();
+
+}  // namespace segwave::detail
