@@ -127,14 +127,6 @@ void build_neighbor_list(const CellGrid& grid, const std::vector<Eigen::Vector3d
 
   out.row_of.resize(out.partner.size());
   for (int i = 0; i < n; ++i) std::fill(out.row_of.begin() + out.row_start[i], out.row_of.begin() + out.row_start[i + 1], i);
-
-  // Reverse index, slots ascending for each partner.
-  out.rev_start.assign(n + 1, 0);
-  for (int32_t j : out.partner) ++out.rev_start[j + 1];
-  for (int i = 0; i < n; ++i) out.rev_start[i + 1] += out.rev_start[i];
-  out.rev_slot.resize(out.partner.size());
-  std::vector<int32_t> fill(out.rev_start.begin(), out.rev_start.end() - 1);
-  for (int32_t s = 0; s < static_cast<int32_t>(out.partner.size()); ++s) out.rev_slot[fill[out.partner[s]]++] = s;
 }
 
 }  // namespace segwave

@@ -1,7 +1,7 @@
 // Neighbour search: a uniform cell grid over the drum plus a half Verlet list with skin.
 // Each pair (i, j) with i < j and |x_i - x_j| < r_i + r_j + skin at build time is stored
-// once, in row i. The reverse index lists, for each particle j, the slots where it is the
-// partner, in increasing slot order, so force sums have a fixed order. Memory O(N).
+// once, in row i; rows follow the particle order, so slots are ordered by row, then partner
+// scan order. Force sums take each particle's contacts in slot order. Memory O(N).
 #pragma once
 
 #include <Eigen/Core>
@@ -26,8 +26,6 @@ struct NeighborList {
   std::vector<int32_t> row_start;   // N + 1 offsets into `partner`
   std::vector<int32_t> partner;     // j of each slot (j > row particle)
   std::vector<int32_t> row_of;      // i of each slot (the row it belongs to)
-  std::vector<int32_t> rev_start;   // N + 1 offsets into `rev_slot`
-  std::vector<int32_t> rev_slot;    // slots whose partner is this particle
 
   std::size_t slots() const { return partner.size(); }
 };

@@ -2,11 +2,12 @@
 //
 // Two steps over one thread's block of half-list slots:
 //   1. find_touching: the distance test of every slot, flat over the block (not row by row, so
-//      that short rows cost no mispredicted loop exits); sets active[slot] and compacts the
-//      touching slots, in slot order, into `touching`.
+//      that short rows cost no mispredicted loop exits); compacts the touching slots, in slot
+//      order, into `touching`.
 //   2. contacts: the contact forces of the touching slots, W at a time in the lanes of a SIMD
-//      register, whatever rows they belong to. Writes the slot's force on the row particle
-//      and n x F_t, and adds both to the row particle's sums in slot order.
+//      register, whatever rows they belong to. Either adds the force and n x F_t to both
+//      particles' sums (the partner's with the force reversed), contact after contact in slot
+//      order, or stores them (for contacts whose partner another thread owns).
 //
 // Every lane performs exactly the IEEE operations of the scalar contact law of
 // docs/physics.md, in the same order, with no fused multiply-add: the results are the same
@@ -26,11 +27,8 @@ struct PairKernelArgs {
   const int32_t* row_of;    // per slot: the row particle i
   const int32_t* partner;   // per slot: the partner j > i
   const uint8_t* kind;      // per slot: pair kind (species a + b)
-  uint8_t* active;          // per slot: 1 when touching this step
-  double* slot_force;       // per slot, 3: force on the row particle
-  double* slot_cross;       // per slot, 3: n x F_t
-  double* row_force;        // per particle, 3: sum over its row's contacts (zeroed by the caller)
-  double* row_cross;        // per particle, 3
+  double* force;            // per particle, 3: sum of contact forces (zeroed by the caller)
+  double* cross;            // per particle, 3: sum of n x F_t
   double contact_distance_sq[3];  // (r_a + r_b)^2 per pair kind
   double contact_distance[3];     // r_a + r_b
   double inv_min_radius[3];       // 1 / min(r_a, r_b)
@@ -46,9 +44,12 @@ struct PairKernel {
   // Distance test of slots [slot_begin, slot_end); returns the number of touching slots
   // written to `touching` (room for slot_end - slot_begin entries).
   int64_t (*find_touching)(const PairKernelArgs& a, int64_t slot_begin, int64_t slot_end, int32_t* touching);
-  // Contacts of touching[0 .. n); returns max overlap / smaller radius over them (0 if none).
-  // Slots must be in increasing order, so that the row sums take them in list order.
-  double (*contacts)(const PairKernelArgs& a, const int32_t* touching, int64_t n);
+  // Contacts of touching[0 .. n), in increasing slot order; returns max overlap / smaller
+  // radius over them (0 if none). With store == nullptr each contact is added to force/cross
+  // of its row particle, and of its partner where partner < partner_end; otherwise contact k's
+  // force on the row particle and n x F_t go to store[6k .. 6k + 5] and nothing is summed.
+  double (*contacts)(const PairKernelArgs& a, const int32_t* touching, int64_t n, int32_t partner_end,
+                     double* store);
 };
 
 extern const PairKernel kPairKernelSse2;

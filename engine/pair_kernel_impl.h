@@ -33,20 +33,16 @@ int64_t find_touching_impl(const PairKernelArgs& a, int64_t slot_begin, int64_t 
     const P cut_sq = P::make([&](int l) { return a.contact_distance_sq[a.kind[slot + l]]; });
     const unsigned hits = P::movemask(P::lt(dist_sq, cut_sq));
     for (int l = 0; l < W; ++l) {
-      const unsigned hit = (hits >> l) & 1u;
-      a.active[slot + l] = static_cast<uint8_t>(hit);
       touching[n] = static_cast<int32_t>(slot + l);
-      n += hit;
+      n += (hits >> l) & 1u;
     }
   }
   for (; slot < slot_end; ++slot) {
     const int i = a.row_of[slot], j = a.partner[slot];
     const double d0 = X[3 * i] - X[3 * j], d1 = X[3 * i + 1] - X[3 * j + 1], d2 = X[3 * i + 2] - X[3 * j + 2];
     const double dist_sq = (d0 * d0 + d1 * d1) + d2 * d2;
-    const bool hit = dist_sq < a.contact_distance_sq[a.kind[slot]];
-    a.active[slot] = hit;
     touching[n] = static_cast<int32_t>(slot);
-    n += hit;
+    n += dist_sq < a.contact_distance_sq[a.kind[slot]];
   }
   return n;
 }
@@ -54,7 +50,7 @@ int64_t find_touching_impl(const PairKernelArgs& a, int64_t slot_begin, int64_t 
 // The contact law of docs/physics.md for W contacts; lanes past the end repeat the last
 // contact (the same values again) and are neither stored nor summed.
 template <class P>
-double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n) {
+double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n, int32_t partner_end, double* store) {
   constexpr int W = P::W;
   const double* X = a.x;
   const double* V = a.v;
@@ -119,16 +115,26 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
     c1.store(F[4]);
     c2.store(F[5]);
     const int valid = n - k < W ? static_cast<int>(n - k) : W;
+    if (store) {
+      for (int l = 0; l < valid; ++l)
+        for (int c = 0; c < 6; ++c) store[6 * (k + l) + c] = F[c][l];
+      continue;
+    }
+    // In slot order, lane after lane: each particle's sums take its contacts in list order.
     for (int l = 0; l < valid; ++l) {
-      double* sf = a.slot_force + 3 * slot[l];
-      double* sc = a.slot_cross + 3 * slot[l];
-      double* rf = a.row_force + 3 * i[l];
-      double* rc = a.row_cross + 3 * i[l];
+      double* fi = a.force + 3 * i[l];
+      double* ci = a.cross + 3 * i[l];
       for (int c = 0; c < 3; ++c) {
-        sf[c] = F[c][l];
-        sc[c] = F[3 + c][l];
-        rf[c] += F[c][l];
-        rc[c] += F[3 + c][l];
+        fi[c] += F[c][l];
+        ci[c] += F[3 + c][l];
+      }
+      if (j[l] < partner_end) {
+        double* fj = a.force + 3 * j[l];
+        double* cj = a.cross + 3 * j[l];
+        for (int c = 0; c < 3; ++c) {
+          fj[c] -= F[c][l];   // Newton's third law
+          cj[c] += F[3 + c][l];  // n x F_t is the same seen from j (both factors change sign)
+        }
       }
     }
   }

@@ -284,27 +284,19 @@ void Simulation::rebuild_neighbors(bool resort) {
   }
   build_neighbor_list(grid, state_.reference_position, state_.radius, c_.skin, thread_count(state_.params), list_);
   // Work estimates per particle, in units of one list slot: the pair pass tests its row's
-  // slots; the particle passes gather its reverse slots and do walls, gravity and the update.
-  constexpr int64_t kRowWork = 1, kParticleWork = 4;
+  // slots and computes their contacts; the particle passes (walls, gravity, update) cost
+  // about the same for every particle. The measured shares correct the rest.
+  constexpr int64_t kRowWork = 1, kParticleWork = 1;
   for (auto& p : work_prefix_) p.assign(n + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
     work_prefix_[kPairPass][i + 1] = work_prefix_[kPairPass][i] + kRowWork + (list_.row_start[i + 1] - list_.row_start[i]);
-    work_prefix_[kParticlePass][i + 1] =
-        work_prefix_[kParticlePass][i] + kParticleWork + (list_.rev_start[i + 1] - list_.rev_start[i]);
+    work_prefix_[kParticlePass][i + 1] = work_prefix_[kParticlePass][i] + kParticleWork;
   }
-  // Inactive slots are read with weight 0 by the gather, so they must hold finite values.
   const std::size_t slots = list_.slots();
-  slot_force_.resize(slots);
-  slot_cross_.resize(slots);
-  slot_active_.resize(slots);
   slot_kind_.resize(slots);
 #pragma omp parallel for schedule(static) num_threads(thread_count(state_.params))
-  for (std::size_t k = 0; k < slots; ++k) {
-    slot_force_[k].setZero();
-    slot_cross_[k].setZero();
-    slot_active_[k] = 0;
+  for (std::size_t k = 0; k < slots; ++k)
     slot_kind_[k] = static_cast<uint8_t>(state_.species[list_.row_of[k]] + state_.species[list_.partner[k]]);
-  }
   max_disp_sq_ = 0.0;
   timings_.rebuild += omp_get_wtime() - t0;
 }
@@ -401,20 +393,20 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   const Vec3* w = s.omega.data();
   const double* rad = s.radius.data();
   const uint8_t* sp = s.species.data();
-  Vec3* fw = s.force.data();   // pass 1 leaves the row sums here, pass 2 the totals
-  Vec3* tw = s.torque.data();  // pass 1: sum of n x F_t of the row; pass 2: the torque
+  Vec3* fw = s.force.data();   // pass 1 leaves the contact sums here, pass 2 the totals
+  Vec3* tw = s.torque.data();  // pass 1: sum of n x F_t over the contacts; pass 2: the torque
   const int32_t* row_start = list_.row_start.data();
-  const uint8_t* active = slot_active_.data();
-  const double* SF = slot_force_.data()->data();
-  const double* SC = slot_cross_.data()->data();
+  const int32_t* partner = list_.partner.data();
 
   int64_t pair_contacts = 0, wall_contacts = 0;
   double max_ratio = 0.0;
   double nonfinite_probe = 0.0;  // 0, or NaN once any value is not finite (order-independent)
 
   const double t_pairs = omp_get_wtime();
-  // Pass 1: every listed pair once (engine/pair_kernel.h); the row particle's sums go to
-  // fw / tw, in slot order.
+  // Pass 1: every listed pair once (engine/pair_kernel.h). Each particle's contact sums take
+  // its contacts in slot order, the same for any split: a particle owned by thread t gets,
+  // first, the contacts of earlier threads' rows that reach it (their smaller slots, handed
+  // over through cross_), then those of its own block in slot order.
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
   detail::PairKernelArgs args;
   args.x = x->data();
@@ -424,11 +416,8 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   args.row_of = list_.row_of.data();
   args.partner = list_.partner.data();
   args.kind = slot_kind_.data();
-  args.active = slot_active_.data();
-  args.slot_force = slot_force_.data()->data();
-  args.slot_cross = slot_cross_.data()->data();
-  args.row_force = fw->data();
-  args.row_cross = tw->data();
+  args.force = fw->data();
+  args.cross = tw->data();
   for (int a = 0; a < kNumSpecies; ++a)
     for (int b = a; b < kNumSpecies; ++b) {
       const double r_sum = c_.radius[a] + c_.radius[b];
@@ -443,29 +432,51 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   args.clip = clip;
   const detail::PairKernel& kernel = *kernel_;
   if (touching_.size() < static_cast<std::size_t>(nt)) touching_.resize(nt);
+  if (cross_.size() < static_cast<std::size_t>(nt)) cross_.resize(nt);
 #pragma omp parallel num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
   {
     const double t_start = omp_get_wtime();
+    const int t = omp_get_thread_num(), team = omp_get_num_threads();
     const auto rows = thread_rows(kPairPass);
     const auto [first, last] = rows;
+    const int64_t slot_begin = row_start[first], slot_end = row_start[last];
+    std::vector<int32_t>& touching = touching_[t];
+    if (touching.size() < static_cast<std::size_t>(slot_end - slot_begin)) touching.resize(slot_end - slot_begin);
+    const int64_t n_touching = kernel.find_touching(args, slot_begin, slot_end, touching.data());
+    // (a) Contacts whose partner belongs to a later thread: computed and stored for it.
+    CrossContacts& out = cross_[t];
+    out.slot.clear();
+    for (int64_t k = 0; k < n_touching; ++k)
+      if (partner[touching[k]] >= last) out.slot.push_back(touching[k]);
+    out.value.resize(6 * out.slot.size());
+    kernel.contacts(args, out.slot.data(), static_cast<int64_t>(out.slot.size()), 0, out.value.data());
+    double busy = omp_get_wtime() - t_start;
+#pragma omp barrier
+    const double t_resume = omp_get_wtime();
+    // (b) Own particles: zero, then the earlier threads' contacts in slot order, then the block's.
     for (int i = first; i < last; ++i) {
       fw[i].setZero();
       tw[i].setZero();
     }
-    const int64_t slot_begin = row_start[first], slot_end = row_start[last];
-    std::vector<int32_t>& touching = touching_[omp_get_thread_num()];
-    if (touching.size() < static_cast<std::size_t>(slot_end - slot_begin)) touching.resize(slot_end - slot_begin);
-    const int64_t n_touching = kernel.find_touching(args, slot_begin, slot_end, touching.data());
-    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_touching));
+    for (int from = 0; from < t && from < team; ++from) {
+      const CrossContacts& in = cross_[from];
+      for (std::size_t k = 0; k < in.slot.size(); ++k) {
+        const int j = partner[in.slot[k]];
+        if (j < first || j >= last) continue;
+        const double* val = &in.value[6 * k];
+        fw[j] -= Vec3(val[0], val[1], val[2]);
+        tw[j] += Vec3(val[3], val[4], val[5]);
+      }
+    }
+    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_touching, last, nullptr));
     pair_contacts += n_touching;
-    record_load(kPairPass, rows, omp_get_wtime() - t_start);
+    busy += omp_get_wtime() - t_resume;
+    record_load(kPairPass, rows, busy);
   }
 
   const double t_gather = omp_get_wtime();
   timings_.pairs += t_gather - t_pairs;
-  // Pass 2: gather partner contributions, add walls and gravity, update the particle.
-  const int32_t* rev_start = list_.rev_start.data();
-  const int32_t* rev_slot = list_.rev_slot.data();
+  // Pass 2: add walls and gravity to the contact sums, update the particle.
   Vec3* spring[kNumWallSurfaces] = {s.wall_spring[0].data(), s.wall_spring[1].data(), s.wall_spring[2].data()};
   Vec3* xw = s.position.data();
   Vec3* vw = s.velocity.data();
@@ -480,22 +491,8 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   const double t_start = omp_get_wtime();
   const auto rows = thread_rows(kParticlePass);
   for (const auto [first, last] = rows; int i : std::views::iota(first, last)) {
-    // Partner contributions, branch-free: an inactive slot holds a stale (finite) value from
-    // an earlier contact, or zero, and is weighted by 0.
-    double f0 = fw[i].x(), f1 = fw[i].y(), f2 = fw[i].z();
-    double c0 = tw[i].x(), c1 = tw[i].y(), c2 = tw[i].z();
-    for (int k = rev_start[i]; k < rev_start[i + 1]; ++k) {
-      const int slot = rev_slot[k];
-      const double weight = active[slot];
-      f0 -= weight * SF[3 * slot];
-      f1 -= weight * SF[3 * slot + 1];
-      f2 -= weight * SF[3 * slot + 2];
-      c0 += weight * SC[3 * slot];
-      c1 += weight * SC[3 * slot + 1];
-      c2 += weight * SC[3 * slot + 2];
-    }
-    Vec3 f(f0, f1, f2);
-    Vec3 c(c0, c1, c2);
+    Vec3 f = fw[i];
+    Vec3 c = tw[i];
     const Vec3 xi = x[i], vi = v[i], wi = w[i];
     const double ri = rad[i];
     const int si = sp[i];

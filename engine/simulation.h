@@ -120,12 +120,16 @@ class Simulation {
   StepStats stats_;
   StepTimings timings_;
   std::vector<std::string> warnings_;
-  // Per-slot scratch of the pair pass (force on the row particle, n x F_t). Never part of the
-  // state: recomputed every step.
-  std::vector<Vec3> slot_force_, slot_cross_;
-  std::vector<uint8_t> slot_active_;
-  std::vector<uint8_t> slot_kind_;                // pair kind of each slot (species a + b)
-  std::vector<std::vector<int32_t>> touching_;    // per thread: its touching slots this step
+  // Scratch of the pair pass, never part of the state: the pair kind of each slot (species
+  // a + b, set at list builds); per thread, its touching slots this step, and those whose
+  // partner a later thread owns, with their force on the row particle and n x F_t.
+  std::vector<uint8_t> slot_kind_;
+  std::vector<std::vector<int32_t>> touching_;
+  struct CrossContacts {
+    std::vector<int32_t> slot;
+    std::vector<double> value;  // 6 per slot
+  };
+  std::vector<CrossContacts> cross_;
   const detail::PairKernel* kernel_ = nullptr;    // SSE2 or AVX2 (same bits)
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
