@@ -372,6 +372,170 @@ void Simulation::reset_clock() {
   state_.drum_angle = 0.0;
 }
 
+// Pass 2 of compute_forces for particles [first, last): walls, gravity and the integrator's
+// update, on plain doubles with the constants in locals, so that nothing round-trips through
+// a stack copy of a vector (a partial store followed by a wide load stalls the pipeline).
+// The operations and their order are those of the vector formulas in the comments.
+struct ParticlePass {
+  using Update = Simulation::Update;
+  double *x, *v, *w, *force, *torque;
+  const double* xref;
+  double* spring[kNumWallSurfaces];
+  const double* radius;
+  const uint8_t* species;
+  uint8_t* wall_mask;
+  const DerivedConstants* c;
+  double k_n, k_s, dt, kick, mu_pw, R, half_length, g, wall_omega;
+  bool clip, divider;
+  Update update;
+
+  struct Totals {
+    int64_t wall_contacts = 0;
+    double max_ratio = 0.0, max_disp_sq = 0.0, nonfinite_probe = 0.0;
+  };
+
+  // Wall contact with the static-friction spring (seed eq. for F_s^pw). `nrm` points from the
+  // wall into the particle; `p` is the contact point on the wall surface.
+  __attribute__((always_inline)) inline void wall(int surface, int i, double overlap, const double nrm[3],
+                                                  const double p[3], const double xv[3], const double wv[3],
+                                                  double ri, double gamma_n, double f[3], double cr[3],
+                                                  Totals& tot) const {
+    double* hist = spring[surface] + 3 * i;
+    ++tot.wall_contacts;
+    tot.max_ratio = std::max(tot.max_ratio, overlap / ri);
+    // wall velocity Omega x p; rel_v = v - r (w x n) - wall_v
+    const double wall_v[3] = {-wall_omega * p[1], wall_omega * p[0], 0.0};
+    const double wxn[3] = {wv[1] * nrm[2] - wv[2] * nrm[1], wv[2] * nrm[0] - wv[0] * nrm[2],
+                           wv[0] * nrm[1] - wv[1] * nrm[0]};
+    double rel[3];
+    for (int k = 0; k < 3; ++k) rel[k] = (xv[k] - ri * wxn[k]) - wall_v[k];
+    const double normal_speed = (rel[0] * nrm[0] + rel[1] * nrm[1]) + rel[2] * nrm[2];
+    double f_n = k_n * overlap - gamma_n * normal_speed;
+    if (clip && f_n < 0.0) f_n = 0.0;
+    double slip[3];
+    for (int k = 0; k < 3; ++k) slip[k] = rel[k] - normal_speed * nrm[k];
+    // Keep the history in the current tangent plane at its length, then integrate the slip.
+    double h[3] = {hist[0], hist[1], hist[2]};
+    const double h_n = (h[0] * nrm[0] + h[1] * nrm[1]) + h[2] * nrm[2];
+    if (h_n != 0.0) {
+      const double old_sq = (h[0] * h[0] + h[1] * h[1]) + h[2] * h[2];
+      for (int k = 0; k < 3; ++k) h[k] -= h_n * nrm[k];
+      const double new_sq = (h[0] * h[0] + h[1] * h[1]) + h[2] * h[2];
+      if (new_sq > 0.0) {
+        const double stretch = std::sqrt(old_sq / new_sq);
+        for (int k = 0; k < 3; ++k) h[k] *= stretch;
+      }
+    }
+    for (int k = 0; k < 3; ++k) h[k] += dt * slip[k];
+    double f_t[3];
+    for (int k = 0; k < 3; ++k) f_t[k] = -k_s * h[k];
+    const double cap = mu_pw * std::abs(f_n);
+    const double f_t_sq = (f_t[0] * f_t[0] + f_t[1] * f_t[1]) + f_t[2] * f_t[2];
+    if (f_t_sq > cap * cap) {
+      const double scale = cap / std::sqrt(f_t_sq);
+      for (int k = 0; k < 3; ++k) {
+        f_t[k] *= scale;
+        h[k] *= scale;  // truncate the spring at the Coulomb limit: h = -f_t / k_s
+      }
+    }
+    for (int k = 0; k < 3; ++k) hist[k] = h[k];
+    for (int k = 0; k < 3; ++k) f[k] += f_n * nrm[k] + f_t[k];
+    cr[0] += nrm[1] * f_t[2] - nrm[2] * f_t[1];  // n x F_t
+    cr[1] += nrm[2] * f_t[0] - nrm[0] * f_t[2];
+    cr[2] += nrm[0] * f_t[1] - nrm[1] * f_t[0];
+  }
+
+  void run(int first, int last, Totals& tot) const {
+    const double reach_of[kNumSpecies] = {R - c->radius[0], R - c->radius[1]};
+    for (int i = first; i < last; ++i) {
+      double f[3] = {force[3 * i], force[3 * i + 1], force[3 * i + 2]};
+      double cr[3] = {torque[3 * i], torque[3 * i + 1], torque[3 * i + 2]};
+      const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
+      const double vi[3] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+      const double wi[3] = {w[3 * i], w[3 * i + 1], w[3 * i + 2]};
+      const double ri = radius[i];
+      const int si = species[i];
+      const double gamma_n = c->gamma_n_pw[si];
+      uint8_t touching = wall_mask[i];
+      const auto no_wall = [&](int surface) {
+        if (touching & (1u << surface)) {
+          double* hist = spring[surface] + 3 * i;
+          hist[0] = hist[1] = hist[2] = 0.0;
+          touching &= static_cast<uint8_t>(~(1u << surface));
+        }
+      };
+      const double rp_sq = xi[0] * xi[0] + xi[1] * xi[1];
+      const double reach = reach_of[si];
+      if (rp_sq > reach * reach) {
+        const double rp = std::sqrt(rp_sq);
+        const double nrm[3] = {-xi[0] / rp, -xi[1] / rp, 0.0};
+        const double p[3] = {xi[0] * (R / rp), xi[1] * (R / rp), xi[2]};
+        touching |= 1u << kMantle;
+        wall(kMantle, i, ri - (R - rp), nrm, p, vi, wi, ri, gamma_n, f, cr, tot);
+      } else {
+        no_wall(kMantle);
+      }
+      const double low_overlap = ri - (xi[2] + half_length);
+      if (low_overlap > 0.0) {
+        const double nrm[3] = {0.0, 0.0, 1.0};
+        const double p[3] = {xi[0], xi[1], -half_length};
+        touching |= 1u << kCapLow;
+        wall(kCapLow, i, low_overlap, nrm, p, vi, wi, ri, gamma_n, f, cr, tot);
+      } else {
+        no_wall(kCapLow);
+      }
+      const double high_overlap = ri - (half_length - xi[2]);
+      if (high_overlap > 0.0) {
+        const double nrm[3] = {0.0, 0.0, -1.0};
+        const double p[3] = {xi[0], xi[1], half_length};
+        touching |= 1u << kCapHigh;
+        wall(kCapHigh, i, high_overlap, nrm, p, vi, wi, ri, gamma_n, f, cr, tot);
+      } else {
+        no_wall(kCapHigh);
+      }
+      wall_mask[i] = touching;
+      if (divider) {
+        const double side = si == kSmall ? -1.0 : 1.0;  // small particles live in z < 0
+        const double overlap = ri - side * xi[2];
+        if (overlap > 0.0) {
+          tot.max_ratio = std::max(tot.max_ratio, overlap / ri);
+          const double normal_speed = side * vi[2];
+          double f_n = k_n * overlap - gamma_n * normal_speed;
+          if (clip && f_n < 0.0) f_n = 0.0;
+          f[2] += side * f_n;
+        }
+      }
+      f[1] -= c->mass[si] * g;
+      const double t[3] = {-ri * cr[0], -ri * cr[1], -ri * cr[2]};
+      for (int k = 0; k < 3; ++k) {
+        force[3 * i + k] = f[k];
+        torque[3 * i + k] = t[k];
+      }
+      // The probe's six values: f and t, or the updated velocities.
+      double pa[3] = {f[0], f[1], f[2]}, pb[3] = {t[0], t[1], t[2]};
+      if (update != Update::none) {
+        const double sv = kick * c->inv_mass[si], sw = kick * c->inv_inertia[si];
+        for (int k = 0; k < 3; ++k) {
+          pa[k] = v[3 * i + k] = vi[k] + sv * f[k];
+          pb[k] = w[3 * i + k] = wi[k] + sw * t[k];
+        }
+        if (update == Update::kick_drift) {
+          double d[3];
+          for (int k = 0; k < 3; ++k) {
+            x[3 * i + k] = xi[k] + dt * pa[k];
+            d[k] = x[3 * i + k] - xref[3 * i + k];
+          }
+          tot.max_disp_sq = std::max(tot.max_disp_sq, (d[0] * d[0] + d[1] * d[1]) + d[2] * d[2]);
+        }
+      }
+      // A non-finite force or torque makes the updated velocities non-finite, and a non-finite
+      // position the next force, so this catches every blow-up within a step. x * 0 is 0 for
+      // finite x and NaN otherwise: the probe sums to exactly 0 unless something is not finite.
+      tot.nonfinite_probe += (((pa[0] + pa[1]) + (pa[2] + pb[0])) + (pb[1] + pb[2])) * 0.0;
+    }
+  }
+};
+
 // Forces and torques at the current positions (pair pass, then a per-particle gather with
 // walls and gravity), followed by the integrator's per-particle update:
 //   velocity Verlet:   v += dt/2 a                    (closing kick)
@@ -477,124 +641,43 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   const double t_gather = omp_get_wtime();
   timings_.pairs += t_gather - t_pairs;
   // Pass 2: add walls and gravity to the contact sums, update the particle.
-  Vec3* spring[kNumWallSurfaces] = {s.wall_spring[0].data(), s.wall_spring[1].data(), s.wall_spring[2].data()};
-  Vec3* xw = s.position.data();
-  Vec3* vw = s.velocity.data();
-  Vec3* ww = s.omega.data();
-  const Vec3* xref = s.reference_position.data();
-  uint8_t* wall_mask = wall_mask_.data();
-  const bool divider = divider_;
+  ParticlePass pp;
+  pp.x = s.position.data()->data();
+  pp.v = s.velocity.data()->data();
+  pp.w = s.omega.data()->data();
+  pp.xref = s.reference_position.data()->data();
+  pp.force = fw->data();
+  pp.torque = tw->data();
+  for (int surface = 0; surface < kNumWallSurfaces; ++surface) pp.spring[surface] = s.wall_spring[surface].data()->data();
+  pp.radius = rad;
+  pp.species = sp;
+  pp.wall_mask = wall_mask_.data();
+  pp.c = &c_;
+  pp.k_n = k_n;
+  pp.k_s = k_s;
+  pp.dt = dt;
+  pp.kick = kick;
+  pp.mu_pw = mu_pw;
+  pp.clip = clip;
+  pp.R = R;
+  pp.half_length = half_length;
+  pp.g = g;
+  pp.wall_omega = wall_omega;
+  pp.divider = divider_;
+  pp.update = update;
   double max_disp_sq = 0.0;
 #pragma omp parallel num_threads(nt) reduction(+ : wall_contacts) reduction(max : max_ratio, max_disp_sq) \
     reduction(+ : nonfinite_probe)
   {
-  const double t_start = omp_get_wtime();
-  const auto rows = thread_rows(kParticlePass);
-  for (const auto [first, last] = rows; int i : std::views::iota(first, last)) {
-    Vec3 f = fw[i];
-    Vec3 c = tw[i];
-    const Vec3 xi = x[i], vi = v[i], wi = w[i];
-    const double ri = rad[i];
-    const int si = sp[i];
-
-    // Wall contact with the static-friction spring (seed eq. for F_s^pw). `normal` points from
-    // the wall into the particle; `contact` is the contact point on the wall surface.
-    uint8_t touching = wall_mask[i];
-    const auto no_wall = [&](int surface) {
-      if (touching & (1u << surface)) {
-        spring[surface][i].setZero();
-        touching &= static_cast<uint8_t>(~(1u << surface));
-      }
-    };
-    const auto wall = [&](int surface, double overlap, const Vec3& normal, const Vec3& contact)
-                          __attribute__((always_inline)) {
-      Vec3& hist = spring[surface][i];
-      touching |= static_cast<uint8_t>(1u << surface);
-      ++wall_contacts;
-      max_ratio = std::max(max_ratio, overlap / ri);
-      const Vec3 wall_v(-wall_omega * contact.y(), wall_omega * contact.x(), 0.0);
-      const Vec3 rel_v = vi - ri * wi.cross(normal) - wall_v;
-      const double normal_speed = rel_v.dot(normal);
-      double f_n = k_n * overlap - c_.gamma_n_pw[si] * normal_speed;
-      if (clip && f_n < 0.0) f_n = 0.0;
-      const Vec3 slip = rel_v - normal_speed * normal;
-      // Keep the history in the current tangent plane at its length, then integrate the slip.
-      Vec3 h = hist;
-      const double h_n = h.dot(normal);
-      if (h_n != 0.0) {
-        const double old_sq = h.squaredNorm();
-        h -= h_n * normal;
-        const double new_sq = h.squaredNorm();
-        if (new_sq > 0.0) h *= std::sqrt(old_sq / new_sq);
-      }
-      h += dt * slip;
-      Vec3 f_t = -k_s * h;
-      const double cap = mu_pw * std::abs(f_n);
-      const double f_t_sq = f_t.squaredNorm();
-      if (f_t_sq > cap * cap) {
-        const double scale = cap / std::sqrt(f_t_sq);
-        f_t *= scale;
-        h *= scale;  // truncate the spring at the Coulomb limit: h = -f_t / k_s
-      }
-      hist = h;
-      f += f_n * normal + f_t;
-      c += normal.cross(f_t);
-    };
-
-    const double rp_sq = xi.x() * xi.x() + xi.y() * xi.y();
-    const double reach = R - ri;
-    if (rp_sq > reach * reach) {
-      const double rp = std::sqrt(rp_sq);
-      const Vec3 normal(-xi.x() / rp, -xi.y() / rp, 0.0);
-      wall(kMantle, ri - (R - rp), normal, Vec3(xi.x() * (R / rp), xi.y() * (R / rp), xi.z()));
-    } else {
-      no_wall(kMantle);
-    }
-    const double low_overlap = ri - (xi.z() + half_length);
-    if (low_overlap > 0.0) {
-      wall(kCapLow, low_overlap, Vec3(0.0, 0.0, 1.0), Vec3(xi.x(), xi.y(), -half_length));
-    } else {
-      no_wall(kCapLow);
-    }
-    const double high_overlap = ri - (half_length - xi.z());
-    if (high_overlap > 0.0) {
-      wall(kCapHigh, high_overlap, Vec3(0.0, 0.0, -1.0), Vec3(xi.x(), xi.y(), half_length));
-    } else {
-      no_wall(kCapHigh);
-    }
-    wall_mask[i] = touching;
-    if (divider) {
-      const double side = si == kSmall ? -1.0 : 1.0;  // small particles live in z < 0
-      const double overlap = ri - side * xi.z();
-      if (overlap > 0.0) {
-        max_ratio = std::max(max_ratio, overlap / ri);
-        const double normal_speed = side * vi.z();
-        double f_n = k_n * overlap - c_.gamma_n_pw[si] * normal_speed;
-        if (clip && f_n < 0.0) f_n = 0.0;
-        f.z() += side * f_n;
-      }
-    }
-
-    f.y() -= c_.mass[si] * g;
-    const Vec3 t = -ri * c;
-    fw[i] = f;
-    tw[i] = t;
-    if (update != Update::none) {
-      vw[i] += (kick * c_.inv_mass[si]) * f;
-      ww[i] += (kick * c_.inv_inertia[si]) * t;
-      if (update == Update::kick_drift) {
-        xw[i] += dt * vw[i];
-        max_disp_sq = std::max(max_disp_sq, (xw[i] - xref[i]).squaredNorm());
-      }
-    }
-    // A non-finite force or torque makes the updated velocities non-finite, and a non-finite
-    // position the next force, so this catches every blow-up within a step. x * 0 is 0 for
-    // finite x and NaN otherwise: the probe sums to exactly 0 unless something is not finite.
-    const Vec3& probe_a = update == Update::none ? f : vw[i];
-    const Vec3& probe_b = update == Update::none ? t : ww[i];
-    nonfinite_probe += (((probe_a.x() + probe_a.y()) + (probe_a.z() + probe_b.x())) + (probe_b.y() + probe_b.z())) * 0.0;
-  }
-  record_load(kParticlePass, rows, omp_get_wtime() - t_start);
+    const double t_start = omp_get_wtime();
+    const auto rows = thread_rows(kParticlePass);
+    ParticlePass::Totals tot;
+    pp.run(rows.first, rows.second, tot);
+    wall_contacts += tot.wall_contacts;
+    max_ratio = std::max(max_ratio, tot.max_ratio);
+    max_disp_sq = std::max(max_disp_sq, tot.max_disp_sq);
+    nonfinite_probe += tot.nonfinite_probe;
+    record_load(kParticlePass, rows, omp_get_wtime() - t_start);
   }
   timings_.gather += omp_get_wtime() - t_gather;
   if (update == Update::kick_drift) max_disp_sq_ = max_disp_sq;

@@ -101,8 +101,10 @@ class Simulation {
   // t = 0, like the divider of an experiment; not part of the state.
   void set_divider(bool on) { divider_ = on; }
 
+ public:
+  enum class Update { none, half_kick, kick_drift };  // what compute_forces does after the forces
+
  private:
-  enum class Update { none, half_kick, kick_drift };
   void rebuild_neighbors(bool resort);
   void compute_forces(double wall_omega, Update update);
   [[noreturn]] void report_blowup() const;
