@@ -45,11 +45,15 @@ struct PairKernel {
   // written to `touching` (room for slot_end - slot_begin entries).
   int64_t (*find_touching)(const PairKernelArgs& a, int64_t slot_begin, int64_t slot_end, int32_t* touching);
   // Contacts of touching[0 .. n), in increasing slot order; returns max overlap / smaller
-  // radius over them (0 if none). With store == nullptr each contact is added to force/cross
-  // of its row particle, and of its partner where partner < partner_end; otherwise contact k's
-  // force on the row particle and n x F_t go to store[6k .. 6k + 5] and nothing is summed.
+  // radius over those computed (0 if none).
+  //  - store != nullptr: contact k's force on the row particle and n x F_t go to
+  //    store[6k .. 6k + 5]; nothing is summed.
+  //  - store == nullptr: each contact is added to force/cross of its row particle and, with
+  //    the force reversed, of its partner. A partner >= partner_end is foreign (another
+  //    thread's): its data is not read, and the contact's values are taken, in order, from
+  //    `foreign` (what the store call gave for the same contacts) and added to the row only.
   double (*contacts)(const PairKernelArgs& a, const int32_t* touching, int64_t n, int32_t partner_end,
-                     double* store);
+                     const double* foreign, double* store);
 };
 
 extern const PairKernel kPairKernelSse2;

@@ -213,7 +213,7 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
   {
     const int nt = thread_count(state_.params);
     load_.assign(nt, ThreadLoad{});
-    for (auto& share : share_) share.assign(nt, 1.0 / nt);
+    share_.assign(nt, 1.0 / nt);
   }
 
   for (const StabilityLimit& lim : stability_limits(c_)) {
@@ -283,15 +283,12 @@ void Simulation::rebuild_neighbors(bool resort) {
     ++state_.neighbor_builds;
   }
   build_neighbor_list(grid, state_.reference_position, state_.radius, c_.skin, thread_count(state_.params), list_);
-  // Work estimates per particle, in units of one list slot: the pair pass tests its row's
-  // slots and computes their contacts; the particle passes (walls, gravity, update) cost
-  // about the same for every particle. The measured shares correct the rest.
-  constexpr int64_t kRowWork = 1, kParticleWork = 1;
-  for (auto& p : work_prefix_) p.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    work_prefix_[kPairPass][i + 1] = work_prefix_[kPairPass][i] + kRowWork + (list_.row_start[i + 1] - list_.row_start[i]);
-    work_prefix_[kParticlePass][i + 1] = work_prefix_[kParticlePass][i] + kParticleWork;
-  }
+  // Work estimate per particle, in units of one list slot: its row's slots (distance tests
+  // and contacts) plus walls, gravity and the update. The measured shares correct the rest.
+  constexpr int64_t kParticleWork = 4;
+  work_prefix_.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    work_prefix_[i + 1] = work_prefix_[i] + kParticleWork + (list_.row_start[i + 1] - list_.row_start[i]);
   const std::size_t slots = list_.slots();
   slot_kind_.resize(slots);
 #pragma omp parallel for schedule(static) num_threads(thread_count(state_.params))
@@ -301,60 +298,58 @@ void Simulation::rebuild_neighbors(bool resort) {
   timings_.rebuild += omp_get_wtime() - t0;
 }
 
-// Each thread of the team owns one contiguous block of particles in every loop of the step, so
-// the positions and velocities it writes are the ones it reads next (measured: interleaved
-// chunks made two threads slower than one when the two cores sit far apart). The blocks split
-// each pass's work estimate in the proportions share_[pass], which rebalance() adapts to the
-// measured speed of each thread (a shared host's cores do not run alike). Each particle's
-// arithmetic is the same whichever thread does it: results do not depend on the split.
-std::pair<int, int> Simulation::thread_rows(Pass pass) const {
+// Each thread of the team owns one contiguous block of particles for the whole step, so the
+// positions, velocities and forces it writes are the ones it reads next (measured: interleaved
+// chunks made two threads slower than one, and even blocks that differ between the passes of
+// a step cost 10 % at two threads). The blocks split the work estimate in the proportions
+// share_, which rebalance() adapts to the measured speed of each thread (a shared host's cores
+// do not run alike). Each particle's arithmetic is the same whichever thread does it: results
+// do not depend on the split.
+std::pair<int, int> Simulation::thread_rows() const {
   const int t = omp_get_thread_num(), team = omp_get_num_threads();
-  const std::vector<int64_t>& prefix = work_prefix_[pass];
-  const std::vector<double>& share = share_[pass];
-  const double total = static_cast<double>(prefix.back());
+  const double total = static_cast<double>(work_prefix_.back());
   const auto start = [&](int k) {
-    if (k >= team) return static_cast<int>(prefix.size()) - 1;
+    if (k >= team) return static_cast<int>(work_prefix_.size()) - 1;
     double before = 0.0;
-    if (static_cast<int>(share.size()) == team) {
-      for (int m = 0; m < k; ++m) before += share[m];
+    if (static_cast<int>(share_.size()) == team) {
+      for (int m = 0; m < k; ++m) before += share_[m];
     } else {
       before = static_cast<double>(k) / team;
     }
     const auto target = static_cast<int64_t>(total * before);
-    return static_cast<int>(std::lower_bound(prefix.begin(), prefix.end(), target) - prefix.begin());
+    return static_cast<int>(std::lower_bound(work_prefix_.begin(), work_prefix_.end(), target) - work_prefix_.begin());
   };
   return {start(t), start(t + 1)};
 }
 
-void Simulation::record_load(Pass pass, std::pair<int, int> rows, double seconds) {
+void Simulation::record_load(std::pair<int, int> rows, double seconds) {
   const auto t = static_cast<std::size_t>(omp_get_thread_num());
   if (t >= load_.size()) return;
-  load_[t].busy[pass] += seconds;
-  load_[t].work[pass] += static_cast<double>(work_prefix_[pass][rows.second] - work_prefix_[pass][rows.first]);
+  load_[t].busy += seconds;
+  load_[t].work += static_cast<double>(work_prefix_[rows.second] - work_prefix_[rows.first]);
 }
 
 void Simulation::rebalance() {
-  for (int pass = 0; pass < kNumPasses; ++pass) {
-    std::vector<double>& share = share_[pass];
-    if (share.size() != load_.size() || share.size() < 2) continue;
-    std::vector<double> rate(share.size());
+  if (share_.size() == load_.size() && share_.size() >= 2) {
+    std::vector<double> rate(share_.size());
     double sum = 0.0;
     bool measured = true;
-    for (std::size_t t = 0; t < share.size(); ++t) {
-      measured = measured && load_[t].busy[pass] > 0.0 && load_[t].work[pass] > 0.0;
-      rate[t] = measured ? load_[t].work[pass] / load_[t].busy[pass] : 0.0;
+    for (std::size_t t = 0; t < share_.size(); ++t) {
+      measured = measured && load_[t].busy > 0.0 && load_[t].work > 0.0;
+      rate[t] = measured ? load_[t].work / load_[t].busy : 0.0;
       sum += rate[t];
     }
-    if (!measured || !(sum > 0.0)) continue;
-    // Half-way towards the shares that would have balanced the last interval, and never
-    // below a tenth of an even share, so a thread stalled once by the host is not starved.
-    const double floor_share = 0.1 / static_cast<double>(share.size());
-    double norm = 0.0;
-    for (std::size_t t = 0; t < share.size(); ++t) {
-      share[t] = std::max(floor_share, 0.5 * share[t] + 0.5 * rate[t] / sum);
-      norm += share[t];
+    if (measured && sum > 0.0) {
+      // Half-way towards the shares that would have balanced the last interval, and never
+      // below a tenth of an even share, so a thread stalled once by the host is not starved.
+      const double floor_share = 0.1 / static_cast<double>(share_.size());
+      double norm = 0.0;
+      for (std::size_t t = 0; t < share_.size(); ++t) {
+        share_[t] = std::max(floor_share, 0.5 * share_[t] + 0.5 * rate[t] / sum);
+        norm += share_[t];
+      }
+      for (double& x : share_) x /= norm;
     }
-    for (double& x : share) x /= norm;
   }
   for (ThreadLoad& l : load_) l = ThreadLoad{};
 }
@@ -566,11 +561,12 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   double max_ratio = 0.0;
   double nonfinite_probe = 0.0;  // 0, or NaN once any value is not finite (order-independent)
 
-  const double t_pairs = omp_get_wtime();
   // Pass 1: every listed pair once (engine/pair_kernel.h). Each particle's contact sums take
   // its contacts in slot order, the same for any split: a particle owned by thread t gets,
   // first, the contacts of earlier threads' rows that reach it (their smaller slots, handed
-  // over through cross_), then those of its own block in slot order.
+  // over in scratch_), then those of its own block in slot order.
+  // Pass 2, on the same block without waiting for the other threads: walls and gravity, then
+  // the integrator's update of the particle.
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
   detail::PairKernelArgs args;
   args.x = x->data();
@@ -595,52 +591,6 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   args.mu = mu_pp;
   args.clip = clip;
   const detail::PairKernel& kernel = *kernel_;
-  if (touching_.size() < static_cast<std::size_t>(nt)) touching_.resize(nt);
-  if (cross_.size() < static_cast<std::size_t>(nt)) cross_.resize(nt);
-#pragma omp parallel num_threads(nt) reduction(+ : pair_contacts) reduction(max : max_ratio)
-  {
-    const double t_start = omp_get_wtime();
-    const int t = omp_get_thread_num(), team = omp_get_num_threads();
-    const auto rows = thread_rows(kPairPass);
-    const auto [first, last] = rows;
-    const int64_t slot_begin = row_start[first], slot_end = row_start[last];
-    std::vector<int32_t>& touching = touching_[t];
-    if (touching.size() < static_cast<std::size_t>(slot_end - slot_begin)) touching.resize(slot_end - slot_begin);
-    const int64_t n_touching = kernel.find_touching(args, slot_begin, slot_end, touching.data());
-    // (a) Contacts whose partner belongs to a later thread: computed and stored for it.
-    CrossContacts& out = cross_[t];
-    out.slot.clear();
-    for (int64_t k = 0; k < n_touching; ++k)
-      if (partner[touching[k]] >= last) out.slot.push_back(touching[k]);
-    out.value.resize(6 * out.slot.size());
-    kernel.contacts(args, out.slot.data(), static_cast<int64_t>(out.slot.size()), 0, out.value.data());
-    double busy = omp_get_wtime() - t_start;
-#pragma omp barrier
-    const double t_resume = omp_get_wtime();
-    // (b) Own particles: zero, then the earlier threads' contacts in slot order, then the block's.
-    for (int i = first; i < last; ++i) {
-      fw[i].setZero();
-      tw[i].setZero();
-    }
-    for (int from = 0; from < t && from < team; ++from) {
-      const CrossContacts& in = cross_[from];
-      for (std::size_t k = 0; k < in.slot.size(); ++k) {
-        const int j = partner[in.slot[k]];
-        if (j < first || j >= last) continue;
-        const double* val = &in.value[6 * k];
-        fw[j] -= Vec3(val[0], val[1], val[2]);
-        tw[j] += Vec3(val[3], val[4], val[5]);
-      }
-    }
-    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_touching, last, nullptr));
-    pair_contacts += n_touching;
-    busy += omp_get_wtime() - t_resume;
-    record_load(kPairPass, rows, busy);
-  }
-
-  const double t_gather = omp_get_wtime();
-  timings_.pairs += t_gather - t_pairs;
-  // Pass 2: add walls and gravity to the contact sums, update the particle.
   ParticlePass pp;
   pp.x = s.position.data()->data();
   pp.v = s.velocity.data()->data();
@@ -666,20 +616,70 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   pp.divider = divider_;
   pp.update = update;
   double max_disp_sq = 0.0;
-#pragma omp parallel num_threads(nt) reduction(+ : wall_contacts) reduction(max : max_ratio, max_disp_sq) \
-    reduction(+ : nonfinite_probe)
+  double pair_seconds = 0.0;  // as thread 0 sees it
+  const auto n_all = static_cast<int32_t>(s.size());
+  if (scratch_.size() < static_cast<std::size_t>(nt)) scratch_.resize(nt);
+  const double t_region = omp_get_wtime();
+#pragma omp parallel num_threads(nt) reduction(+ : pair_contacts, wall_contacts, nonfinite_probe) \
+    reduction(max : max_ratio, max_disp_sq)
   {
     const double t_start = omp_get_wtime();
-    const auto rows = thread_rows(kParticlePass);
+    const int t = omp_get_thread_num(), team = omp_get_num_threads();
+    const auto rows = thread_rows();
+    const auto [first, last] = rows;
+    const int64_t slot_begin = row_start[first], slot_end = row_start[last];
+    ThreadScratch& mine = scratch_[t];
+    std::vector<int32_t>& touching = mine.touching;
+    if (touching.size() < static_cast<std::size_t>(slot_end - slot_begin)) touching.resize(slot_end - slot_begin);
+    const int64_t n_touching = kernel.find_touching(args, slot_begin, slot_end, touching.data());
+    // (a) Contacts whose partner belongs to a later thread: computed and stored for it.
+    mine.cross_slot.clear();
+    if (t + 1 < team)
+      for (int64_t k = 0; k < n_touching; ++k)
+        if (partner[touching[k]] >= last) mine.cross_slot.push_back(touching[k]);
+    mine.cross_value.resize(6 * mine.cross_slot.size());
+    max_ratio = std::max(max_ratio, kernel.contacts(args, mine.cross_slot.data(),
+                                                    static_cast<int64_t>(mine.cross_slot.size()), 0, nullptr,
+                                                    mine.cross_value.data()));
+    double busy = omp_get_wtime() - t_start;
+#pragma omp barrier
+    const double t_resume = omp_get_wtime();
+    // (b) Own particles: zero, then the earlier threads' contacts in slot order, then the block's.
+    for (int i = first; i < last; ++i) {
+      fw[i].setZero();
+      tw[i].setZero();
+    }
+    for (int from = 0; from < t && from < team; ++from) {
+      const ThreadScratch& in = scratch_[from];
+      for (std::size_t k = 0; k < in.cross_slot.size(); ++k) {
+        const int j = partner[in.cross_slot[k]];
+        if (j < first || j >= last) continue;
+        const double* val = &in.cross_value[6 * k];
+        fw[j] -= Vec3(val[0], val[1], val[2]);
+        tw[j] += Vec3(val[3], val[4], val[5]);
+      }
+    }
+    // Contacts with a later thread's particles take their stored values (that thread may be
+    // updating its particles already).
+    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_touching, t + 1 < team ? last : n_all,
+                                                    mine.cross_value.data(), nullptr));
+    pair_contacts += n_touching;
+    const double t_particles = omp_get_wtime();
+    // (c) Pass 2: the block's contact sums are complete (no other thread adds to them now).
     ParticlePass::Totals tot;
-    pp.run(rows.first, rows.second, tot);
+    pp.run(first, last, tot);
     wall_contacts += tot.wall_contacts;
     max_ratio = std::max(max_ratio, tot.max_ratio);
     max_disp_sq = std::max(max_disp_sq, tot.max_disp_sq);
     nonfinite_probe += tot.nonfinite_probe;
-    record_load(kParticlePass, rows, omp_get_wtime() - t_start);
+    const double t_end = omp_get_wtime();
+    busy += t_end - t_resume;
+    record_load(rows, busy);
+    if (t == 0) pair_seconds = t_particles - t_region;
   }
-  timings_.gather += omp_get_wtime() - t_gather;
+  // The region's join (waiting for the slowest thread) is booked to the particle pass.
+  timings_.pairs += pair_seconds;
+  timings_.gather += omp_get_wtime() - t_region - pair_seconds;
   if (update == Update::kick_drift) max_disp_sq_ = max_disp_sq;
   stats_.pair_contacts = pair_contacts;
   stats_.wall_contacts = wall_contacts;
@@ -707,7 +707,7 @@ void Simulation::step(bool omega_on) {
 #pragma omp parallel num_threads(nt) reduction(max : max_disp_sq)
     {
       const double t_start = omp_get_wtime();
-      const auto rows = thread_rows(kParticlePass);
+      const auto rows = thread_rows();
       for (const auto [first, last] = rows; int i : std::views::iota(first, last)) {
         const int si = sp[i];
         v[i] += (h * c_.inv_mass[si]) * f[i];
@@ -715,7 +715,7 @@ void Simulation::step(bool omega_on) {
         x[i] += dt * v[i];
         max_disp_sq = std::max(max_disp_sq, (x[i] - xref[i]).squaredNorm());
       }
-      record_load(kParticlePass, rows, omp_get_wtime() - t_start);
+      record_load(rows, omp_get_wtime() - t_start);
     }
     timings_.integrate += omp_get_wtime() - t0;
     // NaN compares false: a non-finite position forces a rebuild and is caught below.

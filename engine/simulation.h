@@ -109,11 +109,8 @@ class Simulation {
   void compute_forces(double wall_omega, Update update);
   [[noreturn]] void report_blowup() const;
   double max_displacement_sq() const;
-  // The two ways the particles are split among threads: the pair pass, and the particle
-  // passes (velocity Verlet's opening kick and drift; gather, walls and update).
-  enum Pass { kPairPass = 0, kParticlePass = 1, kNumPasses = 2 };
-  std::pair<int, int> thread_rows(Pass pass) const;  // this OpenMP thread's block of particles
-  void record_load(Pass pass, std::pair<int, int> rows, double seconds);
+  std::pair<int, int> thread_rows() const;  // this OpenMP thread's block of particles
+  void record_load(std::pair<int, int> rows, double seconds);
   void rebalance();
 
   SimulationState state_;
@@ -124,25 +121,25 @@ class Simulation {
   std::vector<std::string> warnings_;
   // Scratch of the pair pass, never part of the state: the pair kind of each slot (species
   // a + b, set at list builds); per thread, its touching slots this step, and those whose
-  // partner a later thread owns, with their force on the row particle and n x F_t.
+  // partner a later thread owns ("cross"), with their force on the row particle and n x F_t.
   std::vector<uint8_t> slot_kind_;
-  std::vector<std::vector<int32_t>> touching_;
-  struct CrossContacts {
-    std::vector<int32_t> slot;
-    std::vector<double> value;  // 6 per slot
+  struct alignas(64) ThreadScratch {  // one cache line or more each: no false sharing
+    std::vector<int32_t> touching;
+    std::vector<int32_t> cross_slot;
+    std::vector<double> cross_value;  // 6 per cross slot
   };
-  std::vector<CrossContacts> cross_;
+  std::vector<ThreadScratch> scratch_;
   const detail::PairKernel* kernel_ = nullptr;    // SSE2 or AVX2 (same bits)
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
-  // Per pass: prefix sums of the per-particle work estimate (rebuilt with the list), and each
-  // thread's share of it. Every kBalanceInterval steps the shares move towards the measured
-  // speed of each thread. Only the split changes, never the arithmetic or its order.
-  std::vector<int64_t> work_prefix_[kNumPasses];
-  std::vector<double> share_[kNumPasses];
+  // Prefix sums of the per-particle work estimate (rebuilt with the list), and each thread's
+  // share of it. Every kBalanceInterval steps the shares move towards the measured speed of
+  // each thread. Only the split changes, never the arithmetic or its order.
+  std::vector<int64_t> work_prefix_;
+  std::vector<double> share_;
   struct alignas(64) ThreadLoad {
-    double busy[kNumPasses] = {};  // seconds in each pass since the last rebalance
-    double work[kNumPasses] = {};  // work-estimate units done in them
+    double busy = 0;  // seconds of work (not waiting) since the last rebalance
+    double work = 0;  // work-estimate units done in them
   };
   std::vector<ThreadLoad> load_;
   static constexpr int kBalanceInterval = 32;
