@@ -79,14 +79,14 @@ int cmd_bench(const std::vector<std::string>& args) {
         "{\"particles\": %zu, \"steps\": %lld, \"threads\": %d, \"seconds\": %.6f, \"particle_steps_per_s\": %.1f, "
         "\"ms_per_step\": %.6f, \"contacts_per_particle\": %.4f, \"neighbor_rebuilds\": %lld, \"dt\": %.9g, "
         "\"warmup_steps\": %lld, \"setup_seconds\": %.3f, \"state_hash\": \"%s\", \"version\": \"%s\", "
-        "\"git_commit\": \"%s\", \"ms_per_step_parts\": {\"integrate\": %.4f, \"pairs\": %.4f, \"gather\": %.4f, "
+        "\"git_commit\": \"%s\", \"simd\": \"%s\", \"ms_per_step_parts\": {\"integrate\": %.4f, \"pairs\": %.4f, \"gather\": %.4f, "
         "\"rebuild\": %.4f}}\n",
         s.size(), static_cast<long long>(steps), used_threads, seconds, pss, 1e3 * seconds / steps, cpp,
         static_cast<long long>(rebuilds), sim.constants().dt, static_cast<long long>(warmup), setup_s, hash.c_str(),
-        engine_version(), engine_git_commit(), ms_integrate, ms_pairs, ms_gather, ms_rebuild);
+        engine_version(), engine_git_commit(), sim.simd_kernel(), ms_integrate, ms_pairs, ms_gather, ms_rebuild);
   } else {
     std::printf("particles            %zu\n", s.size());
-    std::printf("threads              %d\n", used_threads);
+    std::printf("threads              %d (pair kernel %s)\n", used_threads, sim.simd_kernel());
     std::printf("dt                   %.4g s\n", sim.constants().dt);
     std::printf("timed steps          %lld (after %lld warm-up steps; setup %.1f s)\n", static_cast<long long>(steps),
                 static_cast<long long>(warmup), setup_s);
