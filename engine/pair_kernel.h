@@ -5,9 +5,9 @@
 //      that short rows cost no mispredicted loop exits); compacts the touching slots, in slot
 //      order, into `touching`.
 //   2. contacts: the contact forces of the touching slots, W at a time in the lanes of a SIMD
-//      register, whatever rows they belong to. Either adds the force and n x F_t to both
-//      particles' sums (the partner's with the force reversed), contact after contact in slot
-//      order, or stores them (for contacts whose partner another thread owns).
+//      register, whatever rows they belong to. Adds the force and n x F_t to both particles'
+//      sums (the partner's with the force reversed), contact after contact in the order given;
+//      for a partner that another thread owns, hands the values over instead.
 //
 // Every lane performs exactly the IEEE operations of the scalar contact law of
 // docs/physics.md, in the same order, with no fused multiply-add: the results are the same
@@ -39,21 +39,24 @@ struct PairKernelArgs {
   bool clip = false;
 };
 
+struct ForeignContacts {
+  int32_t* slot;
+  double* value;  // 6 per slot
+  int64_t count;
+};
+
 struct PairKernel {
   const char* name;
   // Distance test of slots [slot_begin, slot_end); returns the number of touching slots
   // written to `touching` (room for slot_end - slot_begin entries).
   int64_t (*find_touching)(const PairKernelArgs& a, int64_t slot_begin, int64_t slot_end, int32_t* touching);
-  // Contacts of touching[0 .. n), in increasing slot order; returns max overlap / smaller
-  // radius over those computed (0 if none).
-  //  - store != nullptr: contact k's force on the row particle and n x F_t go to
-  //    store[6k .. 6k + 5]; nothing is summed.
-  //  - store == nullptr: each contact is added to force/cross of its row particle and, with
-  //    the force reversed, of its partner. A partner >= partner_end is foreign (another
-  //    thread's): its data is not read, and the contact's values are taken, in order, from
-  //    `foreign` (what the store call gave for the same contacts) and added to the row only.
+  // Contacts of touching[0 .. n), in that order; returns max overlap / smaller radius over
+  // them (0 if none). Each contact is added to force/cross of its row particle and, with the
+  // force reversed, of its partner; a partner >= partner_end belongs to another thread, and
+  // the contact's slot and values (force on the row particle, n x F_t) are appended to
+  // `foreign` instead (room for n entries), for that thread to add.
   double (*contacts)(const PairKernelArgs& a, const int32_t* touching, int64_t n, int32_t partner_end,
-                     const double* foreign, double* store);
+                     ForeignContacts* foreign);
 };
 
 extern const PairKernel kPairKernelSse2;

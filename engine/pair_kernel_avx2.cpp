@@ -41,9 +41,8 @@ struct PackAvx2 {
 int64_t find_touching(const PairKernelArgs& a, int64_t b, int64_t e, int32_t* t) {
   return find_touching_impl<PackAvx2>(a, b, e, t);
 }
-double contacts(const PairKernelArgs& a, const int32_t* t, int64_t n, int32_t end, const double* foreign,
-                double* store) {
-  return contacts_impl<PackAvx2>(a, t, n, end, foreign, store);
+double contacts(const PairKernelArgs& a, const int32_t* t, int64_t n, int32_t end, ForeignContacts* foreign) {
+  return contacts_impl<PackAvx2>(a, t, n, end, foreign);
 }
 
 }  // namespace

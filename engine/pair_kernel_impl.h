@@ -51,7 +51,7 @@ int64_t find_touching_impl(const PairKernelArgs& a, int64_t slot_begin, int64_t 
 // contact (the same values again) and are neither stored nor summed.
 template <class P>
 double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n, int32_t partner_end,
-                     const double* foreign, double* store) {
+                     ForeignContacts* foreign) {
   constexpr int W = P::W;
   const double* X = a.x;
   const double* V = a.v;
@@ -62,15 +62,10 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
   P max_ratio = P::set1(0.0);
   for (int64_t k = 0; k < n; k += W) {
     int slot[W], i[W], j[W], kind[W];
-    bool is_foreign[W];
     for (int l = 0; l < W; ++l) {
       slot[l] = touching[k + l < n ? k + l : n - 1];
       i[l] = a.row_of[slot[l]];
-      const int partner = a.partner[slot[l]];
-      // A foreign partner's data is not read (another thread may be updating it): the lane
-      // computes with i in its place and the result is replaced by the stored one.
-      is_foreign[l] = !store && partner >= partner_end;
-      j[l] = is_foreign[l] ? i[l] : partner;
+      j[l] = a.partner[slot[l]];
       kind[l] = a.kind[slot[l]];
     }
     const auto at = [&](const double* base, const int* idx, int c) {
@@ -112,9 +107,7 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
     const P ft0 = t0 * scale, ft1 = t1 * scale, ft2 = t2 * scale;
     const P f0 = f_n * n0 + ft0, f1 = f_n * n1 + ft1, f2 = f_n * n2 + ft2;
     const P c0 = n1 * ft2 - n2 * ft1, c1 = n2 * ft0 - n0 * ft2, c2 = n0 * ft1 - n1 * ft0;  // n x F_t
-    const auto foreign_lane = P::gt(P::make([&](int l) { return is_foreign[l] ? 1.0 : 0.0; }), P::set1(0.0));
-    const P ratio = overlap * P::make([&](int l) { return a.inv_min_radius[kind[l]]; });
-    max_ratio = P::max(max_ratio, P::select(foreign_lane, P::set1(0.0), ratio));
+    max_ratio = P::max(max_ratio, overlap * P::make([&](int l) { return a.inv_min_radius[kind[l]]; }));
     double F[6][W];
     f0.store(F[0]);
     f1.store(F[1]);
@@ -123,26 +116,19 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
     c1.store(F[4]);
     c2.store(F[5]);
     const int valid = n - k < W ? static_cast<int>(n - k) : W;
-    if (store) {
-      for (int l = 0; l < valid; ++l)
-        for (int c = 0; c < 6; ++c) store[6 * (k + l) + c] = F[c][l];
-      continue;
-    }
-    // In slot order, lane after lane: each particle's sums take its contacts in list order.
+    // Contact after contact in the given order: each particle's sums take its contacts in it.
     for (int l = 0; l < valid; ++l) {
       double* fi = a.force + 3 * i[l];
       double* ci = a.cross + 3 * i[l];
-      if (is_foreign[l]) {
-        for (int c = 0; c < 3; ++c) {
-          fi[c] += foreign[c];
-          ci[c] += foreign[3 + c];
-        }
-        foreign += 6;
-        continue;
-      }
       for (int c = 0; c < 3; ++c) {
         fi[c] += F[c][l];
         ci[c] += F[3 + c][l];
+      }
+      if (j[l] >= partner_end) {  // another thread's particle: handed over
+        foreign->slot[foreign->count] = slot[l];
+        for (int c = 0; c < 6; ++c) foreign->value[6 * foreign->count + c] = F[c][l];
+        ++foreign->count;
+        continue;
       }
       double* fj = a.force + 3 * j[l];
       double* cj = a.cross + 3 * j[l];

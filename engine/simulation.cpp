@@ -1,6 +1,8 @@
 #include "simulation.h"
 
 #include <omp.h>
+#include <sched.h>
+#include <xmmintrin.h>
 
 #include <algorithm>
 #include <cmath>
@@ -289,6 +291,12 @@ void Simulation::rebuild_neighbors(bool resort) {
   work_prefix_.assign(n + 1, 0);
   for (std::size_t i = 0; i < n; ++i)
     work_prefix_[i + 1] = work_prefix_[i] + kParticleWork + (list_.row_start[i + 1] - list_.row_start[i]);
+  reach_.resize(n);
+  int32_t reach = -1;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int32_t k = list_.row_start[i]; k < list_.row_start[i + 1]; ++k) reach = std::max(reach, list_.partner[k]);
+    reach_[i] = reach;
+  }
   const std::size_t slots = list_.slots();
   slot_kind_.resize(slots);
 #pragma omp parallel for schedule(static) num_threads(thread_count(state_.params))
@@ -619,6 +627,11 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   double pair_seconds = 0.0;  // as thread 0 sees it
   const auto n_all = static_cast<int32_t>(s.size());
   if (scratch_.size() < static_cast<std::size_t>(nt)) scratch_.resize(nt);
+  if (published_size_ < nt) {
+    published_ = std::make_unique<Published[]>(nt);
+    published_size_ = nt;
+  }
+  const int64_t epoch = ++force_epoch_;
   const double t_region = omp_get_wtime();
 #pragma omp parallel num_threads(nt) reduction(+ : pair_contacts, wall_contacts, nonfinite_probe) \
     reduction(max : max_ratio, max_disp_sq)
@@ -627,31 +640,56 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     const int t = omp_get_thread_num(), team = omp_get_num_threads();
     const auto rows = thread_rows();
     const auto [first, last] = rows;
-    const int64_t slot_begin = row_start[first], slot_end = row_start[last];
+    // Partners at or beyond partner_end belong to later threads. Rows from `boundary` on may
+    // have such partners; earlier rows have none (reach_ is a running maximum).
+    const int32_t partner_end = t + 1 < team ? last : n_all;
+    const int boundary = t + 1 < team ? static_cast<int>(std::lower_bound(reach_.begin() + first, reach_.begin() + last,
+                                                                          last) - reach_.begin())
+                                      : last;
     ThreadScratch& mine = scratch_[t];
     std::vector<int32_t>& touching = mine.touching;
-    if (touching.size() < static_cast<std::size_t>(slot_end - slot_begin)) touching.resize(slot_end - slot_begin);
-    const int64_t n_touching = kernel.find_touching(args, slot_begin, slot_end, touching.data());
-    // (a) Contacts whose partner belongs to a later thread: computed and stored for it.
-    mine.cross_slot.clear();
-    if (t + 1 < team)
-      for (int64_t k = 0; k < n_touching; ++k)
-        if (partner[touching[k]] >= last) mine.cross_slot.push_back(touching[k]);
-    mine.cross_value.resize(6 * mine.cross_slot.size());
-    max_ratio = std::max(max_ratio, kernel.contacts(args, mine.cross_slot.data(),
-                                                    static_cast<int64_t>(mine.cross_slot.size()), 0, nullptr,
-                                                    mine.cross_value.data()));
-    double busy = omp_get_wtime() - t_start;
-#pragma omp barrier
-    const double t_resume = omp_get_wtime();
-    // (b) Own particles: zero, then the earlier threads' contacts in slot order, then the block's.
+    const auto room = static_cast<std::size_t>(row_start[last] - row_start[first]);
+    if (touching.size() < room) touching.resize(room);
+    if (mine.cross_slot.size() < room) {
+      mine.cross_slot.resize(room);
+      mine.cross_value.resize(6 * room);
+    }
     for (int i = first; i < last; ++i) {
       fw[i].setZero();
       tw[i].setZero();
     }
-    for (int from = 0; from < t && from < team; ++from) {
+    // Every sum takes its contacts in decreasing slot order: first the block's own pairs, then
+    // those of earlier threads' rows (smaller slots), which arrive last, whatever the split.
+    detail::ForeignContacts handed{mine.cross_slot.data(), mine.cross_value.data(), 0};
+    // (a) The boundary rows first, so that the contacts with later threads' particles are
+    // computed and handed over early, before those threads update their particles.
+    const int64_t n_boundary =
+        kernel.find_touching(args, row_start[boundary], row_start[last], touching.data());
+    std::reverse(touching.begin(), touching.begin() + n_boundary);
+    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_boundary, partner_end, &handed));
+    mine.cross_count = handed.count;
+    published_[t].epoch.store(epoch, std::memory_order_release);
+    // (b) The rest of the block.
+    const int64_t n_rest = kernel.find_touching(args, row_start[first], row_start[boundary], touching.data());
+    std::reverse(touching.begin(), touching.begin() + n_rest);
+    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_rest, partner_end, &handed));
+    pair_contacts += n_boundary + n_rest;
+    double waited = 0.0;
+    // (c) Earlier threads' contacts with this block's particles, in decreasing slot order.
+    for (int from = std::min(t, team) - 1; from >= 0; --from) {
+      if (published_[from].epoch.load(std::memory_order_acquire) != epoch) {
+        const double t_wait = omp_get_wtime();
+        for (int spin = 0; published_[from].epoch.load(std::memory_order_acquire) != epoch; ++spin) {
+          if (spin < 4096) {
+            _mm_pause();
+          } else {
+            sched_yield();  // more threads than cores: let the publisher run
+          }
+        }
+        waited += omp_get_wtime() - t_wait;
+      }
       const ThreadScratch& in = scratch_[from];
-      for (std::size_t k = 0; k < in.cross_slot.size(); ++k) {
+      for (int64_t k = 0; k < in.cross_count; ++k) {
         const int j = partner[in.cross_slot[k]];
         if (j < first || j >= last) continue;
         const double* val = &in.cross_value[6 * k];
@@ -659,11 +697,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
         tw[j] += Vec3(val[3], val[4], val[5]);
       }
     }
-    // Contacts with a later thread's particles take their stored values (that thread may be
-    // updating its particles already).
-    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_touching, t + 1 < team ? last : n_all,
-                                                    mine.cross_value.data(), nullptr));
-    pair_contacts += n_touching;
+    double busy = omp_get_wtime() - t_start - waited;
     const double t_particles = omp_get_wtime();
     // (c) Pass 2: the block's contact sums are complete (no other thread adds to them now).
     ParticlePass::Totals tot;
@@ -673,7 +707,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     max_disp_sq = std::max(max_disp_sq, tot.max_disp_sq);
     nonfinite_probe += tot.nonfinite_probe;
     const double t_end = omp_get_wtime();
-    busy += t_end - t_resume;
+    busy += t_end - t_particles;
     record_load(rows, busy);
     if (t == 0) pair_seconds = t_particles - t_region;
   }

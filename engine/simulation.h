@@ -2,7 +2,9 @@
 // the same bits after any number of steps for any OpenMP thread count.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -127,8 +129,18 @@ class Simulation {
     std::vector<int32_t> touching;
     std::vector<int32_t> cross_slot;
     std::vector<double> cross_value;  // 6 per cross slot
+    int64_t cross_count = 0;
   };
   std::vector<ThreadScratch> scratch_;
+  // Per thread: the force evaluation whose cross contacts it has handed over (release/acquire).
+  struct alignas(64) Published {
+    std::atomic<int64_t> epoch{-1};
+  };
+  std::unique_ptr<Published[]> published_;
+  int published_size_ = 0;
+  int64_t force_epoch_ = 0;
+  // reach_[i]: the largest partner index of rows 0 .. i (-1 if none), set at list builds.
+  std::vector<int32_t> reach_;
   const detail::PairKernel* kernel_ = nullptr;    // SSE2 or AVX2 (same bits)
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
