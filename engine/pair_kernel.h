@@ -24,6 +24,11 @@ struct PairKernelArgs {
   const double* v;          // velocities
   const double* w;          // angular velocities
   const double* radius;     // per particle
+  // Where partners' positions and velocities are read: x, v, w, or the shadow copies that
+  // the partners' threads publish (Simulation::publish_shadow).
+  const double* xj;
+  const double* vj;
+  const double* wj;
   const int32_t* row_of;    // per slot: the row particle i
   const int32_t* partner;   // per slot: the partner j > i
   const uint8_t* kind;      // per slot: pair kind (species a + b)

@@ -18,6 +18,7 @@ template <class P>
 int64_t find_touching_impl(const PairKernelArgs& a, int64_t slot_begin, int64_t slot_end, int32_t* touching) {
   constexpr int W = P::W;
   const double* X = a.x;
+  const double* XJ = a.xj;
   int64_t n = 0;
   int64_t slot = slot_begin;
   for (; slot + W <= slot_end; slot += W) {
@@ -26,9 +27,9 @@ int64_t find_touching_impl(const PairKernelArgs& a, int64_t slot_begin, int64_t 
       i[l] = a.row_of[slot + l];
       j[l] = a.partner[slot + l];
     }
-    const P d0 = P::make([&](int l) { return X[3 * i[l]]; }) - P::make([&](int l) { return X[3 * j[l]]; });
-    const P d1 = P::make([&](int l) { return X[3 * i[l] + 1]; }) - P::make([&](int l) { return X[3 * j[l] + 1]; });
-    const P d2 = P::make([&](int l) { return X[3 * i[l] + 2]; }) - P::make([&](int l) { return X[3 * j[l] + 2]; });
+    const P d0 = P::make([&](int l) { return X[3 * i[l]]; }) - P::make([&](int l) { return XJ[3 * j[l]]; });
+    const P d1 = P::make([&](int l) { return X[3 * i[l] + 1]; }) - P::make([&](int l) { return XJ[3 * j[l] + 1]; });
+    const P d2 = P::make([&](int l) { return X[3 * i[l] + 2]; }) - P::make([&](int l) { return XJ[3 * j[l] + 2]; });
     const P dist_sq = (d0 * d0 + d1 * d1) + d2 * d2;
     const P cut_sq = P::make([&](int l) { return a.contact_distance_sq[a.kind[slot + l]]; });
     const unsigned hits = P::movemask(P::lt(dist_sq, cut_sq));
@@ -39,7 +40,7 @@ int64_t find_touching_impl(const PairKernelArgs& a, int64_t slot_begin, int64_t 
   }
   for (; slot < slot_end; ++slot) {
     const int i = a.row_of[slot], j = a.partner[slot];
-    const double d0 = X[3 * i] - X[3 * j], d1 = X[3 * i + 1] - X[3 * j + 1], d2 = X[3 * i + 2] - X[3 * j + 2];
+    const double d0 = X[3 * i] - XJ[3 * j], d1 = X[3 * i + 1] - XJ[3 * j + 1], d2 = X[3 * i + 2] - XJ[3 * j + 2];
     const double dist_sq = (d0 * d0 + d1 * d1) + d2 * d2;
     touching[n] = static_cast<int32_t>(slot);
     n += dist_sq < a.contact_distance_sq[a.kind[slot]];
@@ -56,6 +57,9 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
   const double* X = a.x;
   const double* V = a.v;
   const double* Wv = a.w;
+  const double* XJ = a.xj;
+  const double* VJ = a.vj;
+  const double* WJ = a.wj;
   const P one = P::set1(1.0);
   const P k_n = P::set1(a.k_n);
   const P mu = P::set1(a.mu);
@@ -71,9 +75,9 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
     const auto at = [&](const double* base, const int* idx, int c) {
       return P::make([&](int l) { return base[3 * idx[l] + c]; });
     };
-    const P d0 = at(X, i, 0) - at(X, j, 0);
-    const P d1 = at(X, i, 1) - at(X, j, 1);
-    const P d2 = at(X, i, 2) - at(X, j, 2);
+    const P d0 = at(X, i, 0) - at(XJ, j, 0);
+    const P d1 = at(X, i, 1) - at(XJ, j, 1);
+    const P d2 = at(X, i, 2) - at(XJ, j, 2);
     const P dist_sq = (d0 * d0 + d1 * d1) + d2 * d2;
     const P r_sum = P::make([&](int l) { return a.contact_distance[kind[l]]; });
     const P ri = P::make([&](int l) { return a.radius[i[l]]; });
@@ -84,12 +88,12 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
     const P overlap = r_sum - dist;
     // Relative velocity of i with respect to j at the contact point:
     // u = v_i - v_j - (r_i w_i + r_j w_j) x n.
-    const P a0 = ri * at(Wv, i, 0) + rj * at(Wv, j, 0);
-    const P a1 = ri * at(Wv, i, 1) + rj * at(Wv, j, 1);
-    const P a2 = ri * at(Wv, i, 2) + rj * at(Wv, j, 2);
-    const P u0 = (at(V, i, 0) - at(V, j, 0)) - (a1 * n2 - a2 * n1);
-    const P u1 = (at(V, i, 1) - at(V, j, 1)) - (a2 * n0 - a0 * n2);
-    const P u2 = (at(V, i, 2) - at(V, j, 2)) - (a0 * n1 - a1 * n0);
+    const P a0 = ri * at(Wv, i, 0) + rj * at(WJ, j, 0);
+    const P a1 = ri * at(Wv, i, 1) + rj * at(WJ, j, 1);
+    const P a2 = ri * at(Wv, i, 2) + rj * at(WJ, j, 2);
+    const P u0 = (at(V, i, 0) - at(VJ, j, 0)) - (a1 * n2 - a2 * n1);
+    const P u1 = (at(V, i, 1) - at(VJ, j, 1)) - (a2 * n0 - a0 * n2);
+    const P u2 = (at(V, i, 2) - at(VJ, j, 2)) - (a0 * n1 - a1 * n0);
     const P vn = (u0 * n0 + u1 * n1) + u2 * n2;
     const P gamma_n = P::make([&](int l) { return a.gamma_n[kind[l]]; });
     const P fsd = k_n * overlap - gamma_n * vn;

@@ -297,11 +297,15 @@ void Simulation::rebuild_neighbors(bool resort) {
     for (int32_t k = list_.row_start[i]; k < list_.row_start[i + 1]; ++k) reach = std::max(reach, list_.partner[k]);
     reach_[i] = reach;
   }
+  shadow_x_.resize(3 * n);
+  shadow_v_.resize(3 * n);
+  shadow_w_.resize(3 * n);
   const std::size_t slots = list_.slots();
   slot_kind_.resize(slots);
 #pragma omp parallel for schedule(static) num_threads(thread_count(state_.params))
   for (std::size_t k = 0; k < slots; ++k)
     slot_kind_[k] = static_cast<uint8_t>(state_.species[list_.row_of[k]] + state_.species[list_.partner[k]]);
+  publish_shadow_all();
   max_disp_sq_ = 0.0;
   timings_.rebuild += omp_get_wtime() - t0;
 }
@@ -313,8 +317,9 @@ void Simulation::rebuild_neighbors(bool resort) {
 // share_, which rebalance() adapts to the measured speed of each thread (a shared host's cores
 // do not run alike). Each particle's arithmetic is the same whichever thread does it: results
 // do not depend on the split.
-std::pair<int, int> Simulation::thread_rows() const {
-  const int t = omp_get_thread_num(), team = omp_get_num_threads();
+std::pair<int, int> Simulation::thread_rows() const { return rows_of(omp_get_thread_num(), omp_get_num_threads()); }
+
+std::pair<int, int> Simulation::rows_of(int t, int team) const {
   const double total = static_cast<double>(work_prefix_.back());
   const auto start = [&](int k) {
     if (k >= team) return static_cast<int>(work_prefix_.size()) - 1;
@@ -328,6 +333,40 @@ std::pair<int, int> Simulation::thread_rows() const {
     return static_cast<int>(std::lower_bound(work_prefix_.begin(), work_prefix_.end(), target) - work_prefix_.begin());
   };
   return {start(t), start(t + 1)};
+}
+
+// Rows of [first, last) from which partners may lie beyond `last` (reach_ is a running maximum).
+int Simulation::boundary_row(int first, int last, bool last_thread) const {
+  if (last_thread) return last;
+  return static_cast<int>(std::lower_bound(reach_.begin() + first, reach_.begin() + last, last) - reach_.begin());
+}
+
+// Thread t's shadow copies: the front of its block, which earlier threads' boundary rows read,
+// and the partners of its own boundary rows that lie in its block. Only with the measured
+// split (share_ sized to the team), the one the force pass then uses.
+void Simulation::publish_shadow(int t, int team) {
+  if (team < 2 || static_cast<int>(share_.size()) != team) return;
+  const auto [first, last] = rows_of(t, team);
+  const auto copy = [&](int lo, int hi) {
+    if (lo >= hi) return;
+    const auto from = static_cast<std::size_t>(lo), to = static_cast<std::size_t>(hi);
+    std::memcpy(&shadow_x_[3 * from], state_.position[from].data(), (to - from) * sizeof(Vec3));
+    std::memcpy(&shadow_v_[3 * from], state_.velocity[from].data(), (to - from) * sizeof(Vec3));
+    std::memcpy(&shadow_w_[3 * from], state_.omega[from].data(), (to - from) * sizeof(Vec3));
+  };
+  const int front_end = first > 0 ? std::min(last, reach_[first - 1] + 1) : first;
+  const int boundary = boundary_row(first, last, t + 1 == team);
+  if (front_end >= boundary) {
+    copy(first, last);
+  } else {
+    copy(first, front_end);
+    copy(boundary, last);
+  }
+}
+
+void Simulation::publish_shadow_all() {
+  const int team = static_cast<int>(share_.size());
+  for (int t = 0; t < team; ++t) publish_shadow(t, team);
 }
 
 void Simulation::record_load(std::pair<int, int> rows, double seconds) {
@@ -357,6 +396,7 @@ void Simulation::rebalance() {
         norm += share_[t];
       }
       for (double& x : share_) x /= norm;
+      publish_shadow_all();  // the blocks moved
     }
   }
   for (ThreadLoad& l : load_) l = ThreadLoad{};
@@ -581,6 +621,9 @@ void Simulation::compute_forces(double wall_omega, Update update) {
   args.v = v->data();
   args.w = w->data();
   args.radius = rad;
+  args.xj = args.x;
+  args.vj = args.v;
+  args.wj = args.w;
   args.row_of = list_.row_of.data();
   args.partner = list_.partner.data();
   args.kind = slot_kind_.data();
@@ -643,9 +686,16 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     // Partners at or beyond partner_end belong to later threads. Rows from `boundary` on may
     // have such partners; earlier rows have none (reach_ is a running maximum).
     const int32_t partner_end = t + 1 < team ? last : n_all;
-    const int boundary = t + 1 < team ? static_cast<int>(std::lower_bound(reach_.begin() + first, reach_.begin() + last,
-                                                                          last) - reach_.begin())
-                                      : last;
+    const int boundary = boundary_row(first, last, t + 1 == team);
+    // The boundary rows read their partners from the shadow copies, so that no thread reads
+    // the cache lines of particles another thread is about to update.
+    const bool shadowed = team > 1 && static_cast<int>(share_.size()) == team;
+    detail::PairKernelArgs boundary_args = args;
+    if (shadowed) {
+      boundary_args.xj = shadow_x_.data();
+      boundary_args.vj = shadow_v_.data();
+      boundary_args.wj = shadow_w_.data();
+    }
     ThreadScratch& mine = scratch_[t];
     std::vector<int32_t>& touching = mine.touching;
     const auto room = static_cast<std::size_t>(row_start[last] - row_start[first]);
@@ -664,9 +714,10 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     // (a) The boundary rows first, so that the contacts with later threads' particles are
     // computed and handed over early, before those threads update their particles.
     const int64_t n_boundary =
-        kernel.find_touching(args, row_start[boundary], row_start[last], touching.data());
+        kernel.find_touching(boundary_args, row_start[boundary], row_start[last], touching.data());
     std::reverse(touching.begin(), touching.begin() + n_boundary);
-    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_boundary, partner_end, &handed));
+    max_ratio =
+        std::max(max_ratio, kernel.contacts(boundary_args, touching.data(), n_boundary, partner_end, &handed));
     mine.cross_count = handed.count;
     published_[t].epoch.store(epoch, std::memory_order_release);
     // (b) The rest of the block.
@@ -706,6 +757,9 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     max_ratio = std::max(max_ratio, tot.max_ratio);
     max_disp_sq = std::max(max_disp_sq, tot.max_disp_sq);
     nonfinite_probe += tot.nonfinite_probe;
+    // Symplectic Euler moved the particles here; every reader of this thread's shadow copies
+    // is past its boundary rows (this thread waited for their hand-over above).
+    if (update == Update::kick_drift && shadowed) publish_shadow(t, team);
     const double t_end = omp_get_wtime();
     busy += t_end - t_particles;
     record_load(rows, busy);
@@ -749,6 +803,7 @@ void Simulation::step(bool omega_on) {
         x[i] += dt * v[i];
         max_disp_sq = std::max(max_disp_sq, (x[i] - xref[i]).squaredNorm());
       }
+      publish_shadow(omp_get_thread_num(), omp_get_num_threads());
       record_load(rows, omp_get_wtime() - t_start);
     }
     timings_.integrate += omp_get_wtime() - t0;

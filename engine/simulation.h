@@ -86,6 +86,8 @@ class Simulation {
   void step(bool omega_on = true);
 
   const SimulationState& state() const { return state_; }
+  // For the observation log only: particle arrays must not be changed through it (the
+  // engine keeps derived copies of them: sorted order, neighbour list, shadow copies).
   SimulationState& mutable_state() { return state_; }
   const DerivedConstants& constants() const { return c_; }
   const NeighborList& neighbors() const { return list_; }
@@ -112,6 +114,10 @@ class Simulation {
   [[noreturn]] void report_blowup() const;
   double max_displacement_sq() const;
   std::pair<int, int> thread_rows() const;  // this OpenMP thread's block of particles
+  std::pair<int, int> rows_of(int t, int team) const;
+  int boundary_row(int first, int last, bool last_thread) const;
+  void publish_shadow(int t, int team);
+  void publish_shadow_all();
   void record_load(std::pair<int, int> rows, double seconds);
   void rebalance();
 
@@ -141,6 +147,9 @@ class Simulation {
   int64_t force_epoch_ = 0;
   // reach_[i]: the largest partner index of rows 0 .. i (-1 if none), set at list builds.
   std::vector<int32_t> reach_;
+  // Copies of x, v, w (same indices) that each thread writes for the particles that boundary
+  // rows read, after it last moved them (publish_shadow); read instead of the originals.
+  std::vector<double> shadow_x_, shadow_v_, shadow_w_;
   const detail::PairKernel* kernel_ = nullptr;    // SSE2 or AVX2 (same bits)
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
