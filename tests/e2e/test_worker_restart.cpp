@@ -38,7 +38,7 @@ SimulationParams tiny_drum() {
 }
 
 constexpr double kDuration = 0.06;          // simulated seconds after rotation starts
-constexpr double kCheckpointEvery = 0.003;  // simulated seconds: 20 per run
+constexpr double kCheckpointEvery = 0.002;  // simulated seconds: 30 per run (margin for the 12 kills below)
 
 fs::path fresh_dir(const std::string& name) {
   const fs::path d = fs::path(SEGWAVE_TEST_TMP) / "e2e" / name;
