@@ -579,11 +579,12 @@ struct ParticlePass {
   }
 };
 
-// Forces and torques at the current positions (pair pass, then a per-particle gather with
-// walls and gravity), followed by the integrator's per-particle update:
+// Forces and torques at the current positions (pair pass, then walls and gravity per
+// particle), followed by the integrator's per-particle update:
 //   velocity Verlet:   v += dt/2 a                    (closing kick)
 //   symplectic Euler:  v += dt a; x += dt v           (kick and drift)
-// Each particle's sum runs over its contacts in list order: bit-identical for any thread count.
+// Each particle's sum runs over its contacts in decreasing slot order: bit-identical for any
+// thread count.
 void Simulation::compute_forces(double wall_omega, Update update) {
   SimulationState& s = state_;
   const int nt = thread_count(s.params);
@@ -727,7 +728,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     pair_contacts += n_boundary + n_rest;
     double waited = 0.0;
     // (c) Earlier threads' contacts with this block's particles, in decreasing slot order.
-    for (int from = std::min(t, team) - 1; from >= 0; --from) {
+    for (int from = t - 1; from >= 0; --from) {
       if (published_[from].epoch.load(std::memory_order_acquire) != epoch) {
         const double t_wait = omp_get_wtime();
         for (int spin = 0; published_[from].epoch.load(std::memory_order_acquire) != epoch; ++spin) {
@@ -750,7 +751,7 @@ void Simulation::compute_forces(double wall_omega, Update update) {
     }
     double busy = omp_get_wtime() - t_start - waited;
     const double t_particles = omp_get_wtime();
-    // (c) Pass 2: the block's contact sums are complete (no other thread adds to them now).
+    // (d) Pass 2: the block's contact sums are complete (no other thread adds to them now).
     ParticlePass::Totals tot;
     pp.run(first, last, tot);
     wall_contacts += tot.wall_contacts;

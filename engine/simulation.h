@@ -62,8 +62,8 @@ class BlowUpError : public std::runtime_error {
 // Wall-clock seconds spent in each part of the step since construction (for benchmarks).
 struct StepTimings {
   double integrate = 0;  // velocity Verlet's opening kick and drift
-  double pairs = 0;      // pass 1: particle-particle contacts
-  double gather = 0;     // pass 2: partner sums, walls, gravity, closing update
+  double pairs = 0;      // pass 1: particle-particle contacts (as thread 0 sees it)
+  double gather = 0;     // pass 2: walls, gravity, closing update, and the wait for the slowest thread
   double rebuild = 0;    // neighbour-list rebuilds (sorting included)
 };
 
