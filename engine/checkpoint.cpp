@@ -309,14 +309,7 @@ class Writer {
 };
 
 void fsync_path(const fs::path& path, int flags, const fs::path& report_as, const char* what) {
-  const int fd = ::open(path.c_str(), flags | O_CLOEXEC);
-  if (fd < 0)
-    throw CheckpointError(prefix(report_as) + "cannot open " + what + " " + path.string() + " to fsync: " +
-                          std::strerror(errno));
-  const int rc = ::fsync(fd);
-  const int err = errno;
-  ::close(fd);
-  if (rc != 0) throw CheckpointError(prefix(report_as) + "fsync of " + what + " failed: " + std::strerror(err));
+  hdf5_support::fsync_path<CheckpointError>(path, flags, prefix(report_as), what);
 }
 
 // ---------------------------------------------------------------- reading
@@ -487,15 +480,7 @@ class Reader {
   Checksum sum_;
 };
 
-Handle file_access(const fs::path& path) {
-  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
-  // Strong close: closing the file closes it now, and H5Fclose reports a failed flush.
-  // Version 1.8 object formats: readable by HDF5 1.8 and later, metadata checksummed.
-  if (!fapl.valid() || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG) < 0 ||
-      H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_V18) < 0)
-    throw CheckpointError(prefix(path) + "cannot set up HDF5 file access" + hdf5_detail());
-  return fapl;
-}
+Handle file_access(const fs::path& path) { return hdf5_support::file_access<CheckpointError>(prefix(path)); }
 
 // ---------------------------------------------------------------- store helpers
 

@@ -1,11 +1,17 @@
 // HDF5 plumbing shared by the two files that talk to HDF5, checkpoint.cpp and snapshot.cpp:
-// error-stack silencing, an owning identifier, the innermost error message, element types.
+// error-stack silencing, an owning identifier, the innermost error message, the file-access
+// properties, fsync, element types.
 // Internal: include it from those two files only (no public header includes hdf5.h).
 #pragma once
 
+#include <fcntl.h>
 #include <hdf5.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdint>
+#include <cstring>
+#include <filesystem>
 #include <string>
 #include <utility>
 
@@ -65,6 +71,30 @@ inline std::string hdf5_detail() {
   return d.empty() ? std::string() : " (" + d + ")";
 }
 
+// File-access properties of both file kinds. Strong close: closing the file closes it now,
+// and H5Fclose reports a failed flush. Version 1.8 object formats: readable by HDF5 1.8 and
+// later, metadata checksummed. Throws Error(prefix + reason).
+template <typename Error>
+Handle file_access(const std::string& prefix) {
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (!fapl.valid() || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG) < 0 ||
+      H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_V18) < 0)
+    throw Error(prefix + "cannot set up HDF5 file access" + hdf5_detail());
+  return fapl;
+}
+
+// fsync of `path` (a file, or a directory with O_DIRECTORY in `flags`), `what` naming it in
+// the message. Throws Error(prefix + reason).
+template <typename Error>
+void fsync_path(const std::filesystem::path& path, int flags, const std::string& prefix, const char* what) {
+  const int fd = ::open(path.c_str(), flags | O_CLOEXEC);
+  if (fd < 0)
+    throw Error(prefix + "cannot open " + what + " " + path.string() + " to fsync: " + std::strerror(errno));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) throw Error(prefix + "fsync of " + what + " failed: " + std::strerror(err));
+}
 
 // File type, memory type and class of the element types a checkpoint holds.
 template <typename T>

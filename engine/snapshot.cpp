@@ -38,24 +38,10 @@ using hdf5_support::Type;
 
 std::string prefix(const fs::path& path) { return "snapshot " + path.string() + ": "; }
 
-// Strong close (H5Fclose reports a failed flush); HDF5 1.8 object formats, as checkpoints.
-Handle file_access(const fs::path& path) {
-  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
-  if (!fapl.valid() || H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG) < 0 ||
-      H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_V18) < 0)
-    throw SnapshotError(prefix(path) + "cannot set up HDF5 file access" + hdf5_detail());
-  return fapl;
-}
+Handle file_access(const fs::path& path) { return hdf5_support::file_access<SnapshotError>(prefix(path)); }
 
 void fsync_path(const fs::path& path, int flags, const fs::path& report_as, const char* what) {
-  const int fd = ::open(path.c_str(), flags | O_CLOEXEC);
-  if (fd < 0)
-    throw SnapshotError(prefix(report_as) + "cannot open " + what + " " + path.string() + " to fsync: " +
-                        std::strerror(errno));
-  const int rc = ::fsync(fd);
-  const int err = errno;
-  ::close(fd);
-  if (rc != 0) throw SnapshotError(prefix(report_as) + "fsync of " + what + " failed: " + std::strerror(err));
+  hdf5_support::fsync_path<SnapshotError>(path, flags, prefix(report_as), what);
 }
 
 // Writes `write_temporary(tmp)` to <path>.tmp-<pid>, fsyncs it, renames it onto `path` and
