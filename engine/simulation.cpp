@@ -247,7 +247,7 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
     state_.force.assign(n, Vec3::Zero());
     state_.torque.assign(n, Vec3::Zero());
     rebuild_neighbors(/*resort=*/true);
-    compute_forces(0.0, Update::none);
+    advance(1, 0.0, Mode::forces_only, /*drifted=*/true);
   } else {
     rebuild_neighbors(/*resort=*/false);
   }
@@ -415,7 +415,7 @@ void Simulation::reset_clock() {
   state_.drum_angle = 0.0;
 }
 
-// Pass 2 of compute_forces for particles [first, last): walls, gravity and the integrator's
+// Pass 2 of a step (advance) for particles [first, last): walls, gravity and the integrator's
 // update, on plain doubles with the constants in locals, so that nothing round-trips through
 // a stack copy of a vector (a partial store followed by a wide load stalls the pipeline).
 // The operations and their order are those of the vector formulas in the comments.
@@ -579,54 +579,107 @@ struct ParticlePass {
   }
 };
 
-// Forces and torques at the current positions (pair pass, then walls and gravity per
-// particle), followed by the integrator's per-particle update:
-//   velocity Verlet:   v += dt/2 a                    (closing kick)
-//   symplectic Euler:  v += dt a; x += dt v           (kick and drift)
-// Each particle's sum runs over its contacts in decreasing slot order: bit-identical for any
-// thread count.
-void Simulation::compute_forces(double wall_omega, Update update) {
+namespace {
+
+// Spins (then yields, when there are more threads than cores) until ready() holds; returns
+// the seconds waited.
+template <class Ready>
+double wait_until(Ready ready) {
+  if (ready()) return 0.0;
+  const double t0 = omp_get_wtime();
+  for (int spin = 0; !ready(); ++spin) {
+    if (spin < 4096) {
+      _mm_pause();
+    } else {
+      sched_yield();
+    }
+  }
+  return omp_get_wtime() - t0;
+}
+
+// Velocity Verlet's opening kick and drift of particles [first, last), on plain doubles:
+//   v += (dt/2 / m) F;  w += (dt/2 / I) T;  x += dt v
+// (kick_v, kick_w: dt/2 / m and dt/2 / I per species). Returns the largest squared
+// displacement from xref, (d0^2 + d1^2) + d2^2 (NaN compares false: a non-finite position
+// does not count here; the forces it gives are caught as non-finite).
+double open_rows(int first, int last, double* __restrict x, double* __restrict v, double* __restrict w,
+                 const double* __restrict f, const double* __restrict t, const double* __restrict xref,
+                 const uint8_t* __restrict species, const double kick_v[kNumSpecies],
+                 const double kick_w[kNumSpecies], double dt) {
+  const double kv[kNumSpecies] = {kick_v[0], kick_v[1]}, kw[kNumSpecies] = {kick_w[0], kick_w[1]};
+  double md = 0.0;
+  for (int i = first; i < last; ++i) {
+    const int si = species[i];
+    const double sv = kv[si], sw = kw[si];
+    double d[3];
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t q = 3 * static_cast<std::size_t>(i) + k;
+      v[q] = v[q] + sv * f[q];
+      w[q] = w[q] + sw * t[q];
+      x[q] = x[q] + dt * v[q];
+      d[k] = x[q] - xref[q];
+    }
+    md = std::max(md, (d[0] * d[0] + d[1] * d[1]) + d[2] * d[2]);
+  }
+  return md;
+}
+
+// What one thread's report says about the whole team once combined (in thread order).
+struct TeamReport {
+  double max_disp_sq = 0.0, max_ratio = 0.0, probe = 0.0;
+  int64_t pair_contacts = 0, wall_contacts = 0;
+};
+
+}  // namespace
+
+// Steps of one parallel region (docs/physics.md, "Threads"). Each thread owns one block of
+// particles and runs the steps at its own pace; no barrier separates the steps. The threads
+// wait for one another only where data pass between them:
+//  - before its boundary rows, a thread waits until the later threads have moved their
+//    particles for this step (their arrival), since it reads their shadow copies;
+//  - before adding earlier threads' contacts with its particles, it waits for their hand-over;
+//  - before it changes the state (pass 2), it waits for every thread's arrival: their
+//    reports (largest displacement, the last step's overlaps and non-finite values) decide,
+//    the same way in every thread, whether the list must be rebuilt first or the run stopped.
+// The pair pass before that decision writes only the force sums, which the particle pass of a
+// step rewrites, so it is simply repeated after a rebuild. A stop for a blow-up in step k is
+// decided in step k + 1, after the threads have moved their particles once more: run()
+// then repeats the steps from its snapshot one at a time, which stops exactly after step k.
+// Every particle's arithmetic is that of a single thread, in the same order (bits identical
+// for any thread count and any split into calls).
+Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode, bool drifted) {
   SimulationState& s = state_;
   const int nt = thread_count(s.params);
   const ContactParams& cp = s.params.contact;
-  const double k_n = c_.k_n, k_s = c_.k_s, dt = c_.dt;
-  const double mu_pp = cp.mu_pp, mu_pw = cp.mu_pw;
+  const double k_n = c_.k_n, k_s = c_.k_s, dt = c_.dt, h = 0.5 * c_.dt;
   const bool clip = cp.clip_attraction;
-  const double R = s.params.drum.radius, half_length = 0.5 * s.params.drum.length;
-  const double g = s.params.drum.gravity;
-  const double kick = update == Update::half_kick ? 0.5 * dt : dt;
+  const Update update = mode == Mode::forces_only ? Update::none
+                        : mode == Mode::verlet    ? Update::half_kick
+                                                  : Update::kick_drift;
+  const double half_skin_sq = 0.25 * c_.skin * c_.skin;
+  const double blowup_ratio = s.params.numerics.blowup_overlap_fraction;
 
-  const Vec3* x = s.position.data();
-  const Vec3* v = s.velocity.data();
-  const Vec3* w = s.omega.data();
-  const double* rad = s.radius.data();
+  Vec3* x = s.position.data();
+  Vec3* v = s.velocity.data();
+  Vec3* w = s.omega.data();
+  const Vec3* xref = s.reference_position.data();
   const uint8_t* sp = s.species.data();
   Vec3* fw = s.force.data();   // pass 1 leaves the contact sums here, pass 2 the totals
   Vec3* tw = s.torque.data();  // pass 1: sum of n x F_t over the contacts; pass 2: the torque
   const int32_t* row_start = list_.row_start.data();
   const int32_t* partner = list_.partner.data();
 
-  int64_t pair_contacts = 0, wall_contacts = 0;
-  double max_ratio = 0.0;
-  double nonfinite_probe = 0.0;  // 0, or NaN once any value is not finite (order-independent)
-
-  // Pass 1: every listed pair once (engine/pair_kernel.h). Each particle's contact sums take
-  // its contacts in slot order, the same for any split: a particle owned by thread t gets,
-  // first, the contacts of earlier threads' rows that reach it (their smaller slots, handed
-  // over in scratch_), then those of its own block in slot order.
-  // Pass 2, on the same block without waiting for the other threads: walls and gravity, then
-  // the integrator's update of the particle.
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
   detail::PairKernelArgs args;
   args.x = x->data();
   args.v = v->data();
   args.w = w->data();
-  args.radius = rad;
+  args.radius = s.radius.data();
   args.xj = args.x;
   args.vj = args.v;
   args.wj = args.w;
   args.row_of = list_.row_of.data();
-  args.partner = list_.partner.data();
+  args.partner = partner;
   args.kind = slot_kind_.data();
   args.force = fw->data();
   args.cross = tw->data();
@@ -640,193 +693,380 @@ void Simulation::compute_forces(double wall_omega, Update update) {
       args.gamma_s[a + b] = c_.gamma_s_pp[a + b];
     }
   args.k_n = k_n;
-  args.mu = mu_pp;
+  args.mu = cp.mu_pp;
   args.clip = clip;
   const detail::PairKernel& kernel = *kernel_;
   ParticlePass pp;
-  pp.x = s.position.data()->data();
-  pp.v = s.velocity.data()->data();
-  pp.w = s.omega.data()->data();
-  pp.xref = s.reference_position.data()->data();
+  pp.x = x->data();
+  pp.v = v->data();
+  pp.w = w->data();
+  pp.xref = xref->data();
   pp.force = fw->data();
   pp.torque = tw->data();
   for (int surface = 0; surface < kNumWallSurfaces; ++surface) pp.spring[surface] = s.wall_spring[surface].data()->data();
-  pp.radius = rad;
+  pp.radius = s.radius.data();
   pp.species = sp;
   pp.wall_mask = wall_mask_.data();
   pp.c = &c_;
   pp.k_n = k_n;
   pp.k_s = k_s;
   pp.dt = dt;
-  pp.kick = kick;
-  pp.mu_pw = mu_pw;
+  pp.kick = update == Update::half_kick ? h : dt;
+  pp.mu_pw = cp.mu_pw;
   pp.clip = clip;
-  pp.R = R;
-  pp.half_length = half_length;
-  pp.g = g;
+  pp.R = s.params.drum.radius;
+  pp.half_length = 0.5 * s.params.drum.length;
+  pp.g = s.params.drum.gravity;
   pp.wall_omega = wall_omega;
   pp.divider = divider_;
   pp.update = update;
-  double max_disp_sq = 0.0;
-  double pair_seconds = 0.0;  // as thread 0 sees it
+
+  double kick_v[kNumSpecies], kick_w[kNumSpecies];  // velocity Verlet's opening kick per species
+  for (int a = 0; a < kNumSpecies; ++a) {
+    kick_v[a] = h * c_.inv_mass[a];
+    kick_w[a] = h * c_.inv_inertia[a];
+  }
   const auto n_all = static_cast<int32_t>(s.size());
   if (scratch_.size() < static_cast<std::size_t>(nt)) scratch_.resize(nt);
-  if (published_size_ < nt) {
+  if (sync_size_ < nt) {
     published_ = std::make_unique<Published[]>(nt);
-    published_size_ = nt;
+    arrival_ = std::make_unique<Arrival[]>(nt);
+    sync_size_ = nt;
   }
-  const int64_t epoch = ++force_epoch_;
+  // Epochs: arrival e0 + k means "ready for step k's forces"; hand-over e0 + k is step k's.
+  const int64_t e0 = epoch_;
+  epoch_ += m + 1;
+  const int balance_start = balance_steps_;
+  int64_t completed = m;
+  Outcome::Stop stop = Outcome::Stop::done;
+  TeamReport latest;         // the team's report of the last completed step
+  int64_t contacts_sum = 0;  // particle-particle contacts over the completed steps
+  double t0_integrate = 0.0, t0_pairs = 0.0;  // thread 0's books
   const double t_region = omp_get_wtime();
-#pragma omp parallel num_threads(nt) reduction(+ : pair_contacts, wall_contacts, nonfinite_probe) \
-    reduction(max : max_ratio, max_disp_sq)
+#pragma omp parallel num_threads(nt)
   {
-    const double t_start = omp_get_wtime();
     const int t = omp_get_thread_num(), team = omp_get_num_threads();
-    const auto rows = thread_rows();
-    const auto [first, last] = rows;
-    // Partners at or beyond partner_end belong to later threads. Rows from `boundary` on may
-    // have such partners; earlier rows have none (reach_ is a running maximum).
-    const int32_t partner_end = t + 1 < team ? last : n_all;
-    const int boundary = boundary_row(first, last, t + 1 == team);
-    // The boundary rows read their partners from the shadow copies, so that no thread reads
-    // the cache lines of particles another thread is about to update.
-    const bool shadowed = team > 1 && static_cast<int>(share_.size()) == team;
-    detail::PairKernelArgs boundary_args = args;
-    if (shadowed) {
-      boundary_args.xj = shadow_x_.data();
-      boundary_args.vj = shadow_v_.data();
-      boundary_args.wj = shadow_w_.data();
-    }
-    ThreadScratch& mine = scratch_[t];
-    std::vector<int32_t>& touching = mine.touching;
-    const auto room = static_cast<std::size_t>(row_start[last] - row_start[first]);
-    if (touching.size() < room) touching.resize(room);
-    if (mine.cross_slot.size() < room) {
-      mine.cross_slot.resize(room);
-      mine.cross_value.resize(6 * room);
-    }
-    for (int i = first; i < last; ++i) {
-      fw[i].setZero();
-      tw[i].setZero();
-    }
-    // Every sum takes its contacts in decreasing slot order: first the block's own pairs, then
-    // those of earlier threads' rows (smaller slots), which arrive last, whatever the split.
-    detail::ForeignContacts handed{mine.cross_slot.data(), mine.cross_value.data(), 0};
-    // (a) The boundary rows first, so that the contacts with later threads' particles are
-    // computed and handed over early, before those threads update their particles.
-    const int64_t n_boundary =
-        kernel.find_touching(boundary_args, row_start[boundary], row_start[last], touching.data());
-    std::reverse(touching.begin(), touching.begin() + n_boundary);
-    max_ratio =
-        std::max(max_ratio, kernel.contacts(boundary_args, touching.data(), n_boundary, partner_end, &handed));
-    mine.cross_count = handed.count;
-    published_[t].epoch.store(epoch, std::memory_order_release);
-    // (b) The rest of the block.
-    const int64_t n_rest = kernel.find_touching(args, row_start[first], row_start[boundary], touching.data());
-    std::reverse(touching.begin(), touching.begin() + n_rest);
-    max_ratio = std::max(max_ratio, kernel.contacts(args, touching.data(), n_rest, partner_end, &handed));
-    pair_contacts += n_boundary + n_rest;
-    double waited = 0.0;
-    // (c) Earlier threads' contacts with this block's particles, in decreasing slot order.
-    for (int from = t - 1; from >= 0; --from) {
-      if (published_[from].epoch.load(std::memory_order_acquire) != epoch) {
-        const double t_wait = omp_get_wtime();
-        for (int spin = 0; published_[from].epoch.load(std::memory_order_acquire) != epoch; ++spin) {
-          if (spin < 4096) {
-            _mm_pause();
-          } else {
-            sched_yield();  // more threads than cores: let the publisher run
-          }
-        }
-        waited += omp_get_wtime() - t_wait;
+    const auto post = [&](int64_t e, const Arrival::Report& r) {
+      arrival_[t].report[e & 1] = r;
+      arrival_[t].epoch.store(e, std::memory_order_release);
+    };
+    const auto arrived = [&](int u, int64_t e) { return arrival_[u].epoch.load(std::memory_order_acquire) >= e; };
+    const auto combine = [&](int64_t e) {
+      TeamReport r;
+      for (int u = 0; u < team; ++u) {
+        const Arrival::Report& a = arrival_[u].report[e & 1];
+        r.max_disp_sq = std::max(r.max_disp_sq, a.max_disp_sq);
+        r.max_ratio = std::max(r.max_ratio, a.max_ratio);
+        r.probe += a.probe;
+        r.pair_contacts += a.pair_contacts;
+        r.wall_contacts += a.wall_contacts;
       }
-      const ThreadScratch& in = scratch_[from];
-      for (int64_t k = 0; k < in.cross_count; ++k) {
-        const int j = partner[in.cross_slot[k]];
-        if (j < first || j >= last) continue;
-        const double* val = &in.cross_value[6 * k];
-        fw[j] -= Vec3(val[0], val[1], val[2]);
-        tw[j] += Vec3(val[3], val[4], val[5]);
-      }
-    }
-    double busy = omp_get_wtime() - t_start - waited;
-    const double t_particles = omp_get_wtime();
-    // (d) Pass 2: the block's contact sums are complete (no other thread adds to them now).
-    ParticlePass::Totals tot;
-    pp.run(first, last, tot);
-    wall_contacts += tot.wall_contacts;
-    max_ratio = std::max(max_ratio, tot.max_ratio);
-    max_disp_sq = std::max(max_disp_sq, tot.max_disp_sq);
-    nonfinite_probe += tot.nonfinite_probe;
-    // Symplectic Euler moved the particles here; every reader of this thread's shadow copies
-    // is past its boundary rows (this thread waited for their hand-over above).
-    if (update == Update::kick_drift && shadowed) publish_shadow(t, team);
-    const double t_end = omp_get_wtime();
-    busy += t_end - t_particles;
-    record_load(rows, busy);
-    if (t == 0) pair_seconds = t_particles - t_region;
-  }
-  // The region's join (waiting for the slowest thread) is booked to the particle pass.
-  timings_.pairs += pair_seconds;
-  timings_.gather += omp_get_wtime() - t_region - pair_seconds;
-  if (update == Update::kick_drift) max_disp_sq_ = max_disp_sq;
-  stats_.pair_contacts = pair_contacts;
-  stats_.wall_contacts = wall_contacts;
-  stats_.max_overlap_ratio = max_ratio;
-  max_ratio_ = max_ratio;
-  bad_value_ = !(nonfinite_probe == 0.0);
-}
-
-void Simulation::step(bool omega_on) {
-  SimulationState& s = state_;
-  const double wall_omega = omega_on ? s.params.drum.omega : 0.0;
-  const double half_skin_sq = 0.25 * c_.skin * c_.skin;
-  if (s.params.numerics.integrator == Integrator::velocity_verlet) {
-    const int nt = thread_count(s.params);
-    const double dt = c_.dt, h = 0.5 * c_.dt;
-    Vec3* x = s.position.data();
-    Vec3* v = s.velocity.data();
-    Vec3* w = s.omega.data();
-    const Vec3* f = s.force.data();
-    const Vec3* t = s.torque.data();
-    const Vec3* xref = s.reference_position.data();
-    const uint8_t* sp = s.species.data();
-    double max_disp_sq = 0.0;
-    const double t0 = omp_get_wtime();
-#pragma omp parallel num_threads(nt) reduction(max : max_disp_sq)
+      return r;
+    };
+    const auto open = [&](std::pair<int, int> rows) {
+      return open_rows(rows.first, rows.second, x->data(), v->data(), w->data(), fw->data(), tw->data(), xref->data(),
+                       sp, kick_v, kick_w, dt);
+    };
+    double my_integrate = 0.0, my_pairs = 0.0;
     {
       const double t_start = omp_get_wtime();
       const auto rows = thread_rows();
-      for (const auto [first, last] = rows; int i : std::views::iota(first, last)) {
-        const int si = sp[i];
-        v[i] += (h * c_.inv_mass[si]) * f[i];
-        w[i] += (h * c_.inv_inertia[si]) * t[i];
-        x[i] += dt * v[i];
-        max_disp_sq = std::max(max_disp_sq, (x[i] - xref[i]).squaredNorm());
+      Arrival::Report r;
+      if (mode == Mode::verlet && !drifted) {
+        r.max_disp_sq = open(rows);
+        publish_shadow(t, team);
       }
-      publish_shadow(omp_get_thread_num(), omp_get_num_threads());
-      record_load(rows, omp_get_wtime() - t_start);
+      const double busy = omp_get_wtime() - t_start;
+      my_integrate += busy;
+      record_load(rows, busy);
+      post(e0, r);
     }
-    timings_.integrate += omp_get_wtime() - t0;
-    // NaN compares false: a non-finite position forces a rebuild and is caught below.
-    if (!(max_disp_sq <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
-    compute_forces(wall_omega, Update::half_kick);
-  } else {
-    if (!(max_disp_sq_ <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
-    compute_forces(wall_omega, Update::kick_drift);
+    for (int64_t k = 0; k < m; ++k) {
+      const int64_t e = e0 + k;
+      const double t_start = omp_get_wtime();
+      const auto rows = thread_rows();
+      const auto [first, last] = rows;
+      // Partners at or beyond partner_end belong to later threads. Rows from `boundary` on may
+      // have such partners; earlier rows have none (reach_ is a running maximum).
+      const int32_t partner_end = t + 1 < team ? last : n_all;
+      const int boundary = boundary_row(first, last, t + 1 == team);
+      // The boundary rows read their partners from the shadow copies, so that no thread reads
+      // the cache lines of particles another thread is about to update.
+      const bool shadowed = team > 1 && static_cast<int>(share_.size()) == team;
+      detail::PairKernelArgs boundary_args = args;
+      if (shadowed) {
+        boundary_args.xj = shadow_x_.data();
+        boundary_args.vj = shadow_v_.data();
+        boundary_args.wj = shadow_w_.data();
+      }
+      ThreadScratch& mine = scratch_[t];
+      std::vector<int32_t>& touching = mine.touching;
+      const auto room = static_cast<std::size_t>(row_start[last] - row_start[first]);
+      if (touching.size() < room) touching.resize(room);
+      if (mine.cross_slot.size() < room) {
+        mine.cross_slot.resize(room);
+        mine.cross_value.resize(6 * room);
+      }
+      for (int i = first; i < last; ++i) {
+        fw[i].setZero();
+        tw[i].setZero();
+      }
+      double waited = 0.0;
+      // (0) The distance tests of the rows before the boundary need only this block's
+      // particles. While they run, the lines that the boundary rows need from other cores are
+      // prefetched, once the next thread has arrived: its shadow copies, and this thread's
+      // hand-over buffers, which the later threads read last step.
+      int32_t* rest_touching = touching.data();
+      int32_t* boundary_touching = touching.data() + (row_start[boundary] - row_start[first]);
+      int64_t n_rest = 0;
+      {
+        struct Stream {
+          const char* base;
+          std::size_t bytes;
+          bool write;
+        } streams[5];
+        int n_streams = 0;
+        if (boundary < last && shadowed) {
+          const int next_first = last, next_last = rows_of(t + 1, team).second;
+          const int front_end = std::min(next_last, reach_[next_first - 1] + 1);
+          if (front_end > next_first) {
+            const std::size_t off = 3 * static_cast<std::size_t>(next_first);
+            const std::size_t len = 3 * static_cast<std::size_t>(front_end - next_first) * sizeof(double);
+            for (const double* base : {shadow_x_.data(), shadow_v_.data(), shadow_w_.data()})
+              streams[n_streams++] = {reinterpret_cast<const char*>(base + off), len, false};
+          }
+          const auto expect = static_cast<std::size_t>(std::min<int64_t>(mine.cross_count + 64, static_cast<int64_t>(room)));
+          streams[n_streams++] = {reinterpret_cast<const char*>(mine.cross_slot.data()), expect * sizeof(int32_t), true};
+          streams[n_streams++] = {reinterpret_cast<const char*>(mine.cross_value.data()), 6 * expect * sizeof(double), true};
+        }
+        constexpr int kChunks = 32;
+        const int64_t s0 = row_start[first], s1 = row_start[boundary];
+        int fetched = 0;  // chunks of the streams prefetched so far
+        for (int chunk = 0; chunk < kChunks; ++chunk) {
+          n_rest += kernel.find_touching(args, s0 + (s1 - s0) * chunk / kChunks, s0 + (s1 - s0) * (chunk + 1) / kChunks,
+                                         rest_touching + n_rest);
+          if (n_streams == 0 || fetched > chunk || !arrived(t + 1, e)) continue;
+          for (const Stream& st : streams) {
+            if (&st == streams + n_streams) break;
+            const std::size_t b1 = st.bytes * (fetched + 1) / kChunks;
+            for (std::size_t b = (st.bytes * fetched / kChunks) & ~std::size_t{63}; b < b1; b += 64) {
+              if (st.write) {
+                __asm__ volatile("prefetchw %0" : : "m"(st.base[b]));  // a no-op where unsupported
+              } else {
+                __builtin_prefetch(st.base + b, 0, 3);
+              }
+            }
+          }
+          ++fetched;
+        }
+      }
+      // (a) The boundary rows, once the later threads have arrived, so that their contacts
+      // with later threads' particles are handed over early. Every sum takes its contacts in
+      // decreasing slot order: the boundary rows' first, then the rest of the block's, then
+      // those of earlier threads' rows (smaller slots), whatever the split.
+      if (boundary < last)
+        for (int u = t + 1; u < team; ++u) waited += wait_until([&] { return arrived(u, e); });
+      detail::ForeignContacts handed{mine.cross_slot.data(), mine.cross_value.data(), 0};
+      const int64_t n_boundary =
+          kernel.find_touching(boundary_args, row_start[boundary], row_start[last], boundary_touching);
+      std::reverse(boundary_touching, boundary_touching + n_boundary);
+      Arrival::Report r;
+      r.max_ratio = kernel.contacts(boundary_args, boundary_touching, n_boundary, partner_end, &handed);
+      mine.cross_count = handed.count;
+      published_[t].epoch.store(e, std::memory_order_release);
+      // (b) The rest of the block.
+      std::reverse(rest_touching, rest_touching + n_rest);
+      r.max_ratio = std::max(r.max_ratio, kernel.contacts(args, rest_touching, n_rest, partner_end, &handed));
+      r.pair_contacts = n_boundary + n_rest;
+      // (c) Earlier threads' contacts with this block's particles, in decreasing slot order.
+      for (int from = t - 1; from >= 0; --from) {
+        waited += wait_until([&] { return published_[from].epoch.load(std::memory_order_acquire) >= e; });
+        const ThreadScratch& in = scratch_[from];
+        for (int64_t q = 0; q < in.cross_count; ++q) {
+          const int j = partner[in.cross_slot[q]];
+          if (j < first || j >= last) continue;
+          const double* val = &in.cross_value[6 * q];
+          fw[j] -= Vec3(val[0], val[1], val[2]);
+          tw[j] += Vec3(val[3], val[4], val[5]);
+        }
+      }
+      const double t_decide = omp_get_wtime();
+      if (t == 0) my_pairs += t_decide - t_start;
+      // The decision, the same in every thread: all have arrived for this step.
+      for (int u = 0; u < team; ++u) waited += wait_until([&] { return arrived(u, e); });
+      const TeamReport before = combine(e);
+      if (k > 0) {
+        if (t == 0) {
+          contacts_sum += before.pair_contacts;
+          latest = before;
+        }
+        if (!(before.probe == 0.0) || before.max_ratio > blowup_ratio) {
+          if (t == 0) {
+            completed = k;
+            stop = Outcome::Stop::blowup;
+          }
+          break;
+        }
+      }
+      if (mode != Mode::forces_only && !(before.max_disp_sq <= half_skin_sq)) {
+        if (t == 0) {
+          completed = k;
+          stop = Outcome::Stop::rebuild;
+        }
+        break;
+      }
+      // (d) Pass 2: the block's contact sums are complete (no other thread adds to them now).
+      ParticlePass::Totals tot;
+      pp.run(first, last, tot);
+      r.max_ratio = std::max(r.max_ratio, tot.max_ratio);
+      r.wall_contacts = tot.wall_contacts;
+      r.probe = tot.nonfinite_probe;
+      const double t_open = omp_get_wtime();
+      bool moved = mode == Mode::euler;
+      r.max_disp_sq = tot.max_disp_sq;
+      if (mode == Mode::verlet && k + 1 < m) {
+        r.max_disp_sq = open(rows);
+        moved = true;
+      }
+      // Every reader of this thread's shadow copies is past its boundary rows (this thread
+      // waited for their hand-over above).
+      if (moved) publish_shadow(t, team);
+      const double t_end = omp_get_wtime();
+      if (t == 0 && mode == Mode::verlet) my_integrate += t_end - t_open;
+      record_load(rows, t_end - t_start - waited);
+      post(e + 1, r);
+      if ((balance_start + k + 1) % kBalanceInterval == 0 && k + 1 < m) {
+#pragma omp barrier
+#pragma omp master
+        rebalance();
+#pragma omp barrier
+      }
+    }
+    if (t == 0) {
+      t0_integrate = my_integrate;
+      t0_pairs = my_pairs;
+    }
   }
-  if (++balance_steps_ == kBalanceInterval) {
-    rebalance();
-    balance_steps_ = 0;
+  if (stop == Outcome::Stop::done) {
+    TeamReport r;
+    for (int u = 0; u < sync_size_; ++u) {
+      if (arrival_[u].epoch.load(std::memory_order_acquire) != e0 + m) continue;  // not in this team
+      const Arrival::Report& a = arrival_[u].report[(e0 + m) & 1];
+      r.max_disp_sq = std::max(r.max_disp_sq, a.max_disp_sq);
+      r.max_ratio = std::max(r.max_ratio, a.max_ratio);
+      r.probe += a.probe;
+      r.pair_contacts += a.pair_contacts;
+      r.wall_contacts += a.wall_contacts;
+    }
+    contacts_sum += r.pair_contacts;
+    latest = r;
+    if (mode == Mode::euler) max_disp_sq_ = r.max_disp_sq;
   }
-  ++s.step;
-  s.time = static_cast<double>(s.step) * c_.dt;
-  if (omega_on) s.drum_angle = s.params.drum.omega * s.time;
-  if (bad_value_ || max_ratio_ > s.params.numerics.blowup_overlap_fraction) report_blowup();
+  const double region = omp_get_wtime() - t_region;
+  timings_.integrate += t0_integrate;
+  timings_.pairs += t0_pairs;
+  timings_.gather += region - t0_integrate - t0_pairs;
+  if (completed > 0 || mode == Mode::forces_only) {  // else the last step is an earlier region's
+    stats_.pair_contacts = latest.pair_contacts;
+    stats_.wall_contacts = latest.wall_contacts;
+    stats_.max_overlap_ratio = latest.max_ratio;
+    max_ratio_ = latest.max_ratio;
+    bad_value_ = !(latest.probe == 0.0);
+  }
+  if (mode != Mode::forces_only) {
+    stats_.pair_contacts_total += contacts_sum;
+    balance_steps_ = static_cast<int>((balance_start + completed) % kBalanceInterval);
+    if (stop == Outcome::Stop::done && completed > 0 && balance_steps_ == 0) rebalance();
+  }
+  return {completed, stop};
 }
 
-void Simulation::run(int64_t n, bool omega_on) {
-  for (int64_t k = 0; k < n; ++k) step(omega_on);
+void Simulation::count_steps(int64_t k, bool omega_on) {
+  SimulationState& s = state_;
+  s.step += k;
+  s.time = static_cast<double>(s.step) * c_.dt;
+  if (omega_on) s.drum_angle = s.params.drum.omega * s.time;
+}
+
+void Simulation::step(bool omega_on) { run(1, omega_on); }
+
+void Simulation::run(int64_t n, bool omega_on) { run_steps(n, omega_on, /*lagged=*/true); }
+
+// `lagged`: several steps per parallel region, with a snapshot to repeat them from should one
+// blow up (advance() decides that a step later); otherwise one step per region.
+void Simulation::run_steps(int64_t n, bool omega_on, bool lagged) {
+  SimulationState& s = state_;
+  const double wall_omega = omega_on ? s.params.drum.omega : 0.0;
+  const bool verlet = s.params.numerics.integrator == Integrator::velocity_verlet;
+  const double half_skin_sq = 0.25 * c_.skin * c_.skin;
+  bool drifted = false;  // velocity Verlet's opening kick and drift of the next step are done
+  while (n > 0) {
+    if (!verlet && !(max_disp_sq_ <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
+    const int64_t m = lagged ? n : 1;
+    if (m > 1) take_snapshot(drifted);
+    const Outcome o = advance(m, wall_omega, verlet ? Mode::verlet : Mode::euler, drifted);
+    count_steps(o.steps, omega_on);
+    n -= o.steps;
+    drifted = false;
+    if (o.stop == Outcome::Stop::rebuild) {
+      rebuild_neighbors(/*resort=*/true);
+      drifted = true;
+    } else if (o.stop == Outcome::Stop::blowup) {
+      // Repeat the region's steps one at a time from the snapshot: they stop after the step
+      // that blew up, with the state as it was then.
+      const int64_t steps = o.steps;
+      restore_snapshot();
+      drifted = snapshot_.drifted;
+      for (int64_t k = 0; k < steps; ++k) {
+        const Outcome one = advance(1, wall_omega, verlet ? Mode::verlet : Mode::euler, drifted);
+        count_steps(one.steps, omega_on);
+        drifted = false;
+        if (one.stop == Outcome::Stop::rebuild) {  // cannot happen: the region did not rebuild
+          rebuild_neighbors(/*resort=*/true);
+          drifted = true;
+          --k;
+          continue;
+        }
+        if (bad_value_ || max_ratio_ > s.params.numerics.blowup_overlap_fraction) report_blowup();
+      }
+      throw std::logic_error("Simulation: repeating the steps before a blow-up did not reproduce it");
+    } else if (bad_value_ || max_ratio_ > s.params.numerics.blowup_overlap_fraction) {
+      report_blowup();
+    }
+  }
+}
+
+void Simulation::take_snapshot(bool drifted) {
+  const SimulationState& s = state_;
+  snapshot_.position = s.position;
+  snapshot_.velocity = s.velocity;
+  snapshot_.omega = s.omega;
+  snapshot_.force = s.force;
+  snapshot_.torque = s.torque;
+  snapshot_.wall_spring = s.wall_spring;
+  snapshot_.wall_mask = wall_mask_;
+  snapshot_.step = s.step;
+  snapshot_.time = s.time;
+  snapshot_.drum_angle = s.drum_angle;
+  snapshot_.max_disp_sq = max_disp_sq_;
+  snapshot_.drifted = drifted;
+}
+
+// The particle order and the list are those of the snapshot: a region ends at a rebuild.
+void Simulation::restore_snapshot() {
+  SimulationState& s = state_;
+  s.position = snapshot_.position;
+  s.velocity = snapshot_.velocity;
+  s.omega = snapshot_.omega;
+  s.force = snapshot_.force;
+  s.torque = snapshot_.torque;
+  s.wall_spring = snapshot_.wall_spring;
+  wall_mask_ = snapshot_.wall_mask;
+  s.step = snapshot_.step;
+  s.time = snapshot_.time;
+  s.drum_angle = snapshot_.drum_angle;
+  max_disp_sq_ = snapshot_.max_disp_sq;
+  publish_shadow_all();
 }
 
 void Simulation::report_blowup() const {

@@ -2,6 +2,7 @@
 // the same bits after any number of steps for any OpenMP thread count.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -71,6 +72,7 @@ struct StepStats {
   double max_overlap_ratio = 0;   // max overlap / smaller radius over the last step's contacts
   int64_t pair_contacts = 0;      // particle-particle contacts in the last step
   int64_t wall_contacts = 0;
+  int64_t pair_contacts_total = 0;  // particle-particle contacts summed over all steps so far
 };
 
 class Simulation {
@@ -81,7 +83,8 @@ class Simulation {
   // numerics.allow_unstable_dt is false (warnings go to `warnings()` otherwise).
   explicit Simulation(SimulationState state);
 
-  // Advances n steps. `omega_on` false keeps the drum at rest (settling).
+  // Advances n steps. `omega_on` false keeps the drum at rest (settling). The same bits as n
+  // calls of step(); run() is faster with several threads (fewer waits, see advance()).
   void run(int64_t n, bool omega_on = true);
   void step(bool omega_on = true);
 
@@ -106,11 +109,24 @@ class Simulation {
   void set_divider(bool on) { divider_ = on; }
 
  public:
-  enum class Update { none, half_kick, kick_drift };  // what compute_forces does after the forces
+  enum class Update { none, half_kick, kick_drift };  // what pass 2 does after the forces
 
  private:
+  enum class Mode { forces_only, verlet, euler };
+  struct Outcome {
+    int64_t steps;  // steps completed
+    enum class Stop { done, rebuild, blowup } stop;
+  };
   void rebuild_neighbors(bool resort);
-  void compute_forces(double wall_omega, Update update);
+  // Up to m steps in one parallel region (m = 1 and forces_only: the forces at the current
+  // positions only, no step). `drifted`: velocity Verlet's opening kick and drift of the first
+  // step are done. Stops early when the list must be rebuilt (the next step's drift done) or
+  // when a step blew up (found one step late; the state is then past it).
+  Outcome advance(int64_t m, double wall_omega, Mode mode, bool drifted);
+  void run_steps(int64_t n, bool omega_on, bool lagged);
+  void count_steps(int64_t k, bool omega_on);
+  void take_snapshot(bool drifted);
+  void restore_snapshot();
   [[noreturn]] void report_blowup() const;
   double max_displacement_sq() const;
   std::pair<int, int> thread_rows() const;  // this OpenMP thread's block of particles
@@ -143,8 +159,31 @@ class Simulation {
     std::atomic<int64_t> epoch{-1};
   };
   std::unique_ptr<Published[]> published_;
-  int published_size_ = 0;
-  int64_t force_epoch_ = 0;
+  // Per thread: the step it is ready for (its particles moved, shadow copies written), with
+  // its report of the step before, in two slots (a thread is never more than one step ahead).
+  struct alignas(64) Arrival {
+    struct Report {
+      double max_disp_sq = 0.0;  // largest squared displacement since the list build
+      double max_ratio = 0.0;    // overlap / smaller radius, pairs and walls
+      double probe = 0.0;        // 0, or NaN once a value is not finite
+      int64_t pair_contacts = 0;
+      int64_t wall_contacts = 0;
+    };
+    std::atomic<int64_t> epoch{-1};
+    Report report[2];
+  };
+  std::unique_ptr<Arrival[]> arrival_;
+  int sync_size_ = 0;
+  int64_t epoch_ = 0;
+  // The state at the start of a region of several steps, to repeat them from after a blow-up.
+  struct Snapshot {
+    std::vector<Vec3> position, velocity, omega, force, torque;
+    std::array<std::vector<Vec3>, kNumWallSurfaces> wall_spring;
+    std::vector<uint8_t> wall_mask;
+    int64_t step = 0;
+    double time = 0.0, drum_angle = 0.0, max_disp_sq = 0.0;
+    bool drifted = false;
+  } snapshot_;
   // reach_[i]: the largest partner index of rows 0 .. i (-1 if none), set at list builds.
   std::vector<int32_t> reach_;
   // Copies of x, v, w (same indices) that each thread writes for the particles that boundary

@@ -53,12 +53,10 @@ int cmd_bench(const std::vector<std::string>& args) {
 
   const int64_t builds0 = sim.state().neighbor_builds;
   const StepTimings timings0 = sim.timings();
-  int64_t contact_sum = 0;
+  const int64_t contacts0 = sim.last_stats().pair_contacts_total;
   const auto t0 = std::chrono::steady_clock::now();
-  for (int64_t k = 0; k < steps; ++k) {
-    sim.step();
-    contact_sum += sim.last_stats().pair_contacts;
-  }
+  sim.run(steps);
+  const int64_t contact_sum = sim.last_stats().pair_contacts_total - contacts0;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const SimulationState& s = sim.state();
   const double n = static_cast<double>(s.size());

@@ -25,6 +25,10 @@ namespace {
 
 volatile std::sig_atomic_t g_signal = 0;
 
+// The most steps the run loop hands to the engine at once (about 0.2 s of the paper scene on
+// two cores): a signal is answered, and a wall-clock checkpoint written, that much later at most.
+constexpr int64_t kMaxChunk = 512;
+
 // First SIGINT / SIGTERM: remember it, the run loop checkpoints and returns. A second one
 // ends the process at once: checkpoints are written atomically, so nothing is damaged.
 extern "C" void on_signal(int sig) {
@@ -193,7 +197,14 @@ int run_worker(const WorkerOptions& o) {
       progress("interrupted");
       return 128 + sig;
     }
-    sim->step();
+    // Up to the next step something is due at, in one call (faster with several threads),
+    // but at most kMaxChunk steps, so that signals and wall-clock intervals are seen soon.
+    int64_t until = std::min(total_steps, sim->state().step + kMaxChunk);
+    const int64_t next_sample = static_cast<int64_t>(sample_step(sim->state().observations.samples()));
+    if (next_sample > sim->state().step) until = std::min(until, next_sample);
+    if (o.snapshot_interval > 0) until = std::min(until, std::max<int64_t>(sim->state().step + 1, snapshot_step(next_snapshot)));
+    if (ckpt_steps > 0) until = std::min(until, (sim->state().step / ckpt_steps + 1) * ckpt_steps);
+    sim->run(until - sim->state().step);
     const SimulationState& s = sim->state();
     if (s.step == sample_step(s.observations.samples())) record_sample(*sim);
     if (o.snapshot_interval > 0 && s.step == snapshot_step(next_snapshot)) snapshot();

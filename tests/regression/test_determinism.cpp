@@ -94,3 +94,31 @@ TEST(Determinism, DifferentSeedGivesADifferentState) {
   EXPECT_NE(state_hash(run_small(2, 200, Integrator::velocity_verlet, 1)),
             state_hash(run_small(2, 200, Integrator::velocity_verlet, 2)));
 }
+
+// run(n) takes its steps in one parallel region without barriers between them (decisions a
+// step late, docs/physics.md); step() takes one per region. Both, and any split of the steps
+// into calls, must give the same bits, across list rebuilds and with both integrators.
+TEST(Determinism, RunOfManyStepsEqualsOneStepAtATime) {
+  for (const Integrator integrator : {Integrator::velocity_verlet, Integrator::symplectic_euler}) {
+    SimulationParams p = test_scenes::small_drum();
+    p.numerics.integrator = integrator;
+    p.numerics.threads = 2;
+    const SimulationState placed = place_particles(p);
+    constexpr int64_t kRunSteps = 2500;
+    Simulation whole{SimulationState(placed)};
+    whole.run(kRunSteps, /*omega_on=*/false);
+    Simulation single{SimulationState(placed)};
+    for (int64_t k = 0; k < kRunSteps; ++k) single.step(/*omega_on=*/false);
+    SimulationState uneven_state = placed;
+    uneven_state.params.numerics.threads = 3;
+    Simulation uneven{std::move(uneven_state)};
+    for (int64_t done = 0, chunk = 1; done < kRunSteps; done += chunk, chunk = chunk * 3 + 1)
+      uneven.run(std::min(chunk, kRunSteps - done), /*omega_on=*/false);
+    ASSERT_GT(whole.state().neighbor_builds - placed.neighbor_builds, 3) << "the run must span list rebuilds";
+    expect_identical(single.state(), whole.state());
+    expect_identical(single.state(), uneven.state());
+    EXPECT_EQ(single.state().step, whole.state().step);
+    EXPECT_EQ(single.last_stats().pair_contacts_total, whole.last_stats().pair_contacts_total);
+    EXPECT_EQ(single.last_stats().pair_contacts, whole.last_stats().pair_contacts);
+  }
+}

@@ -88,3 +88,38 @@ TEST(BlowUpGuard, OverlapThresholdFollowsTheParameter) {
 }
 
 }  // namespace
+
+namespace {
+
+// The message and the state at the stop, taking the steps one at a time (step()).
+std::pair<std::string, uint64_t> stop_one_step_at_a_time(Simulation& sim, int steps) {
+  try {
+    for (int k = 0; k < steps; ++k) sim.step(/*omega_on=*/false);
+  } catch (const BlowUpError& e) {
+    return {e.what(), state_hash(sim.state())};
+  }
+  return {"", 0};
+}
+
+}  // namespace
+
+// run(n) sees a blow-up one step late (its threads do not wait for each other between steps)
+// and repeats the steps from its snapshot: the stop must be the one step() gives, with the
+// same message and the same state, for several threads too.
+TEST(BlowUpGuard, RunStopsAtTheSameStepWithTheSameStateAsStepByStep) {
+  for (const int threads : {1, 2, 3}) {
+    SimulationParams p = isolated_params();
+    p.numerics.threads = threads;
+    const std::vector<Body> bodies = {{kLarge, Vec3(0.01, 0, 0)}, {kSmall, Vec3(0, 0, 0.03), Vec3(0, 0, 50.0)},
+                                      {kSmall, Vec3(-0.01, 0.005, 0)}, {kLarge, Vec3(0.0, -0.01, -0.02)}};
+    Simulation by_run(make_state(p, bodies));
+    const std::string msg = blowup_message(by_run, 100000);
+    ASSERT_FALSE(msg.empty()) << "no BlowUpError";
+    ASSERT_GT(by_run.state().step, 2) << "the stop must come after several steps of one run() call";
+    Simulation by_step(make_state(p, bodies));
+    const auto [step_msg, step_hash] = stop_one_step_at_a_time(by_step, 100000);
+    EXPECT_EQ(msg, step_msg) << threads << " threads";
+    EXPECT_EQ(state_hash(by_run.state()), step_hash) << threads << " threads";
+    EXPECT_EQ(by_run.state().step, by_step.state().step);
+  }
+}
