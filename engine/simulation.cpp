@@ -624,15 +624,18 @@ double open_rows(int first, int last, double* __restrict x, double* __restrict v
   return md;
 }
 
-// What one thread's report says about the whole team once combined (in thread order).
-struct TeamReport {
-  double max_disp_sq = 0.0, max_ratio = 0.0, probe = 0.0;
-  int64_t pair_contacts = 0, wall_contacts = 0;
-};
-
 }  // namespace
 
-// Steps of one parallel region (docs/physics.md, "Threads"). Each thread owns one block of
+// Maxima, sums of counts, and the probe (0 or NaN): the same whatever the order.
+void Simulation::Arrival::Report::add(const Report& o) {
+  max_disp_sq = std::max(max_disp_sq, o.max_disp_sq);
+  max_ratio = std::max(max_ratio, o.max_ratio);
+  probe += o.probe;
+  pair_contacts += o.pair_contacts;
+  wall_contacts += o.wall_contacts;
+}
+
+// Steps of one parallel region (docs/physics.md, "Determinism"). Each thread owns one block of
 // particles and runs the steps at its own pace; no barrier separates the steps. The threads
 // wait for one another only where data pass between them:
 //  - before its boundary rows, a thread waits until the later threads have moved their
@@ -739,7 +742,7 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   const int balance_start = balance_steps_;
   int64_t completed = m;
   Outcome::Stop stop = Outcome::Stop::done;
-  TeamReport latest;         // the team's report of the last completed step
+  Arrival::Report latest;    // the team's report of the last completed step
   int64_t contacts_sum = 0;  // particle-particle contacts over the completed steps
   double t0_integrate = 0.0, t0_pairs = 0.0;  // thread 0's books
   const double t_region = omp_get_wtime();
@@ -752,15 +755,8 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
     };
     const auto arrived = [&](int u, int64_t e) { return arrival_[u].epoch.load(std::memory_order_acquire) >= e; };
     const auto combine = [&](int64_t e) {
-      TeamReport r;
-      for (int u = 0; u < team; ++u) {
-        const Arrival::Report& a = arrival_[u].report[e & 1];
-        r.max_disp_sq = std::max(r.max_disp_sq, a.max_disp_sq);
-        r.max_ratio = std::max(r.max_ratio, a.max_ratio);
-        r.probe += a.probe;
-        r.pair_contacts += a.pair_contacts;
-        r.wall_contacts += a.wall_contacts;
-      }
+      Arrival::Report r;
+      for (int u = 0; u < team; ++u) r.add(arrival_[u].report[e & 1]);
       return r;
     };
     const auto open = [&](std::pair<int, int> rows) {
@@ -894,7 +890,7 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
       if (t == 0) my_pairs += t_decide - t_start;
       // The decision, the same in every thread: all have arrived for this step.
       for (int u = 0; u < team; ++u) waited += wait_until([&] { return arrived(u, e); });
-      const TeamReport before = combine(e);
+      const Arrival::Report before = combine(e);
       if (k > 0) {
         if (t == 0) {
           contacts_sum += before.pair_contacts;
@@ -948,16 +944,10 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
     }
   }
   if (stop == Outcome::Stop::done) {
-    TeamReport r;
-    for (int u = 0; u < sync_size_; ++u) {
-      if (arrival_[u].epoch.load(std::memory_order_acquire) != e0 + m) continue;  // not in this team
-      const Arrival::Report& a = arrival_[u].report[(e0 + m) & 1];
-      r.max_disp_sq = std::max(r.max_disp_sq, a.max_disp_sq);
-      r.max_ratio = std::max(r.max_ratio, a.max_ratio);
-      r.probe += a.probe;
-      r.pair_contacts += a.pair_contacts;
-      r.wall_contacts += a.wall_contacts;
-    }
+    Arrival::Report r;
+    for (int u = 0; u < sync_size_; ++u)
+      if (arrival_[u].epoch.load(std::memory_order_acquire) == e0 + m)  // else not in this team
+        r.add(arrival_[u].report[(e0 + m) & 1]);
     contacts_sum += r.pair_contacts;
     latest = r;
     if (mode == Mode::euler) max_disp_sq_ = r.max_disp_sq;
@@ -990,20 +980,23 @@ void Simulation::count_steps(int64_t k, bool omega_on) {
 
 void Simulation::step(bool omega_on) { run(1, omega_on); }
 
-void Simulation::run(int64_t n, bool omega_on) { run_steps(n, omega_on, /*lagged=*/true); }
+void Simulation::run(int64_t n, bool omega_on) { run_steps(n, omega_on, /*lagged=*/true, /*drifted=*/false); }
 
 // `lagged`: several steps per parallel region, with a snapshot to repeat them from should one
-// blow up (advance() decides that a step later); otherwise one step per region.
-void Simulation::run_steps(int64_t n, bool omega_on, bool lagged) {
+// blow up (advance() decides that a step later); otherwise one step per region. `drifted`:
+// velocity Verlet's opening kick and drift of the first step are done.
+void Simulation::run_steps(int64_t n, bool omega_on, bool lagged, bool drifted) {
   SimulationState& s = state_;
   const double wall_omega = omega_on ? s.params.drum.omega : 0.0;
   const bool verlet = s.params.numerics.integrator == Integrator::velocity_verlet;
   const double half_skin_sq = 0.25 * c_.skin * c_.skin;
-  bool drifted = false;  // velocity Verlet's opening kick and drift of the next step are done
   while (n > 0) {
     if (!verlet && !(max_disp_sq_ <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
     const int64_t m = lagged ? n : 1;
-    if (m > 1) take_snapshot(drifted);
+    if (m > 1) {
+      snapshot(/*save=*/true);
+      snapshot_.drifted = drifted;
+    }
     const Outcome o = advance(m, wall_omega, verlet ? Mode::verlet : Mode::euler, drifted);
     count_steps(o.steps, omega_on);
     n -= o.steps;
@@ -1014,21 +1007,8 @@ void Simulation::run_steps(int64_t n, bool omega_on, bool lagged) {
     } else if (o.stop == Outcome::Stop::blowup) {
       // Repeat the region's steps one at a time from the snapshot: they stop after the step
       // that blew up, with the state as it was then.
-      const int64_t steps = o.steps;
-      restore_snapshot();
-      drifted = snapshot_.drifted;
-      for (int64_t k = 0; k < steps; ++k) {
-        const Outcome one = advance(1, wall_omega, verlet ? Mode::verlet : Mode::euler, drifted);
-        count_steps(one.steps, omega_on);
-        drifted = false;
-        if (one.stop == Outcome::Stop::rebuild) {  // cannot happen: the region did not rebuild
-          rebuild_neighbors(/*resort=*/true);
-          drifted = true;
-          --k;
-          continue;
-        }
-        if (bad_value_ || max_ratio_ > s.params.numerics.blowup_overlap_fraction) report_blowup();
-      }
+      snapshot(/*save=*/false);
+      run_steps(o.steps, omega_on, /*lagged=*/false, snapshot_.drifted);
       throw std::logic_error("Simulation: repeating the steps before a blow-up did not reproduce it");
     } else if (bad_value_ || max_ratio_ > s.params.numerics.blowup_overlap_fraction) {
       report_blowup();
@@ -1036,37 +1016,29 @@ void Simulation::run_steps(int64_t n, bool omega_on, bool lagged) {
   }
 }
 
-void Simulation::take_snapshot(bool drifted) {
-  const SimulationState& s = state_;
-  snapshot_.position = s.position;
-  snapshot_.velocity = s.velocity;
-  snapshot_.omega = s.omega;
-  snapshot_.force = s.force;
-  snapshot_.torque = s.torque;
-  snapshot_.wall_spring = s.wall_spring;
-  snapshot_.wall_mask = wall_mask_;
-  snapshot_.step = s.step;
-  snapshot_.time = s.time;
-  snapshot_.drum_angle = s.drum_angle;
-  snapshot_.max_disp_sq = max_disp_sq_;
-  snapshot_.drifted = drifted;
-}
-
-// The particle order and the list are those of the snapshot: a region ends at a rebuild.
-void Simulation::restore_snapshot() {
+// Copies the particle arrays and counters to the snapshot (save) or back. The particle order
+// and the list are those of the snapshot: a region ends at a rebuild.
+void Simulation::snapshot(bool save) {
   SimulationState& s = state_;
-  s.position = snapshot_.position;
-  s.velocity = snapshot_.velocity;
-  s.omega = snapshot_.omega;
-  s.force = snapshot_.force;
-  s.torque = snapshot_.torque;
-  s.wall_spring = snapshot_.wall_spring;
-  wall_mask_ = snapshot_.wall_mask;
-  s.step = snapshot_.step;
-  s.time = snapshot_.time;
-  s.drum_angle = snapshot_.drum_angle;
-  max_disp_sq_ = snapshot_.max_disp_sq;
-  publish_shadow_all();
+  const auto copy = [save](auto& live, auto& kept) {
+    if (save) {
+      kept = live;
+    } else {
+      live = kept;
+    }
+  };
+  copy(s.position, snapshot_.position);
+  copy(s.velocity, snapshot_.velocity);
+  copy(s.omega, snapshot_.omega);
+  copy(s.force, snapshot_.force);
+  copy(s.torque, snapshot_.torque);
+  copy(s.wall_spring, snapshot_.wall_spring);
+  copy(wall_mask_, snapshot_.wall_mask);
+  copy(s.step, snapshot_.step);
+  copy(s.time, snapshot_.time);
+  copy(s.drum_angle, snapshot_.drum_angle);
+  copy(max_disp_sq_, snapshot_.max_disp_sq);
+  if (!save) publish_shadow_all();
 }
 
 void Simulation::report_blowup() const {

@@ -123,10 +123,9 @@ class Simulation {
   // step are done. Stops early when the list must be rebuilt (the next step's drift done) or
   // when a step blew up (found one step late; the state is then past it).
   Outcome advance(int64_t m, double wall_omega, Mode mode, bool drifted);
-  void run_steps(int64_t n, bool omega_on, bool lagged);
+  void run_steps(int64_t n, bool omega_on, bool lagged, bool drifted);
   void count_steps(int64_t k, bool omega_on);
-  void take_snapshot(bool drifted);
-  void restore_snapshot();
+  void snapshot(bool save);  // state -> snapshot_ (save) or back
   [[noreturn]] void report_blowup() const;
   double max_displacement_sq() const;
   std::pair<int, int> thread_rows() const;  // this OpenMP thread's block of particles
@@ -168,6 +167,7 @@ class Simulation {
       double probe = 0.0;        // 0, or NaN once a value is not finite
       int64_t pair_contacts = 0;
       int64_t wall_contacts = 0;
+      void add(const Report& o);  // this thread's report and another's, as the team's
     };
     std::atomic<int64_t> epoch{-1};
     Report report[2];
