@@ -980,6 +980,19 @@ void Simulation::count_steps(int64_t k, bool omega_on) {
 
 void Simulation::step(bool omega_on) { run(1, omega_on); }
 
+void Simulation::set_threads(int threads) {
+  if (threads < 0) throw std::invalid_argument("Simulation::set_threads: threads = " + std::to_string(threads) +
+                                               ": must be >= 0 (0 = OpenMP default)");
+  state_.params.numerics.threads = threads;
+  const int nt = thread_count(state_.params);
+  if (static_cast<int>(share_.size()) == nt) return;
+  // A new team starts from an even split, measured afresh, with its own shadow copies.
+  load_.assign(nt, ThreadLoad{});
+  share_.assign(nt, 1.0 / nt);
+  balance_steps_ = 0;
+  publish_shadow_all();
+}
+
 void Simulation::run(int64_t n, bool omega_on) { run_steps(n, omega_on, /*lagged=*/true, /*drifted=*/false); }
 
 // `lagged`: several steps per parallel region, with a snapshot to repeat them from should one

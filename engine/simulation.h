@@ -87,6 +87,9 @@ class Simulation {
   // calls of step(); run() is faster with several threads (fewer waits, see advance()).
   void run(int64_t n, bool omega_on = true);
   void step(bool omega_on = true);
+  // OpenMP threads for the following calls (0 = OpenMP default; numerics.threads). Results do
+  // not depend on it, not even when it changes between calls of run() (tested).
+  void set_threads(int threads);
 
   const SimulationState& state() const { return state_; }
   // For the observation log only: particle arrays must not be changed through it (the

@@ -2,6 +2,7 @@ add_executable(segwave_e2e_tests
   process.cpp
   test_worker_restart.cpp
   test_study.cpp
+  test_bench.cpp
 )
 target_link_libraries(segwave_e2e_tests PRIVATE segwave_engine SQLite::SQLite3 GTest::gtest_main)
 target_compile_definitions(segwave_e2e_tests PRIVATE

@@ -45,6 +45,14 @@ void expect_identical(const SimulationState& a, const SimulationState& b) {
 
 constexpr int64_t kSteps = 6000;
 
+// A freshly placed small bed, not yet stepped.
+SimulationState placed_small(Integrator integrator, int threads) {
+  SimulationParams p = test_scenes::small_drum();
+  p.numerics.integrator = integrator;
+  p.numerics.threads = threads;
+  return place_particles(p);
+}
+
 }  // namespace
 
 TEST(Determinism, OneTwoAndThreeThreadsGiveIdenticalBits) {
@@ -100,10 +108,7 @@ TEST(Determinism, DifferentSeedGivesADifferentState) {
 // into calls, must give the same bits, across list rebuilds and with both integrators.
 TEST(Determinism, RunOfManyStepsEqualsOneStepAtATime) {
   for (const Integrator integrator : {Integrator::velocity_verlet, Integrator::symplectic_euler}) {
-    SimulationParams p = test_scenes::small_drum();
-    p.numerics.integrator = integrator;
-    p.numerics.threads = 2;
-    const SimulationState placed = place_particles(p);
+    const SimulationState placed = placed_small(integrator, 2);
     constexpr int64_t kRunSteps = 2500;
     Simulation whole{SimulationState(placed)};
     whole.run(kRunSteps, /*omega_on=*/false);
@@ -120,5 +125,43 @@ TEST(Determinism, RunOfManyStepsEqualsOneStepAtATime) {
     EXPECT_EQ(single.state().step, whole.state().step);
     EXPECT_EQ(single.last_stats().pair_contacts_total, whole.last_stats().pair_contacts_total);
     EXPECT_EQ(single.last_stats().pair_contacts, whole.last_stats().pair_contacts);
+  }
+}
+
+// The thread count may change between calls of run() (`study bench --alternate` times one
+// run in blocks of steps with alternating counts): the state must stay that of one thread.
+TEST(Determinism, ChangingTheThreadCountBetweenCallsKeepsTheBits) {
+  for (const Integrator integrator : {Integrator::velocity_verlet, Integrator::symplectic_euler}) {
+    const SimulationState placed = placed_small(integrator, 1);
+    constexpr int64_t kRunSteps = 3000;
+    Simulation one{SimulationState(placed)};
+    one.run(kRunSteps / 2, /*omega_on=*/false);
+    one.run(kRunSteps - kRunSteps / 2, /*omega_on=*/true);
+    Simulation mixed{SimulationState(placed)};
+    const int counts[] = {2, 1, 3, 2, 1, 2};
+    int64_t done = 0;
+    for (int b = 0; done < kRunSteps; ++b) {
+      mixed.set_threads(counts[b % 6]);
+      // Blocks of 37 steps end between rebuilds, at them and inside balancing intervals.
+      const int64_t block = std::min<int64_t>(37, kRunSteps - done);
+      const int64_t to_half = kRunSteps / 2 - done;
+      const int64_t before_half = to_half > 0 ? std::min(block, to_half) : 0;
+      if (before_half > 0) mixed.run(before_half, /*omega_on=*/false);
+      if (block > before_half) mixed.run(block - before_half, /*omega_on=*/true);
+      done += block;
+    }
+    ASSERT_GT(one.state().neighbor_builds - placed.neighbor_builds, 3) << "the run must span list rebuilds";
+    expect_identical(one.state(), mixed.state());
+    EXPECT_EQ(one.last_stats().pair_contacts_total, mixed.last_stats().pair_contacts_total);
+  }
+}
+
+TEST(Determinism, NegativeThreadCountIsRefused) {
+  Simulation sim(placed_small(Integrator::velocity_verlet, 1));
+  try {
+    sim.set_threads(-1);
+    FAIL() << "set_threads(-1) was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("threads = -1: must be >= 0"), std::string::npos) << e.what();
   }
 }

@@ -1,0 +1,120 @@
+// `study bench` as the benchmark scripts drive it: the JSON line, and `--alternate`, whose one
+// run with changing thread counts must compute the very steps of a plain run (same state_hash).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "process.h"
+
+using namespace segwave;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path bench_dir(const std::string& name) {
+  const fs::path d = fs::path(SEGWAVE_TEST_TMP) / "bench" / (name + "-" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// A loose lattice of 2 mm (z < 0) and 4 mm (z > 0) spheres in the lower half of the paper
+// drum (radius 35 mm, length 70 mm), in the reference bed's data format, with velocities of
+// up to 0.5 m/s in a fixed pattern: they collide and need list rebuilds every few hundred steps.
+fs::path write_lattice(const fs::path& dir) {
+  const fs::path p = dir / "lattice.data";
+  std::ostringstream atoms, velocities;
+  int n = 0;
+  for (int type = 1; type <= 2; ++type) {
+    const double d = type == 1 ? 0.002 : 0.004, gap = 1.05 * d;
+    for (double z = type == 1 ? -0.033 : 0.003; type == 1 ? z < -0.003 : z < 0.033; z += gap)
+      for (double y = -0.032; y < -0.012; y += gap)
+        for (double x = -0.02; x < 0.02; x += gap) {
+          if (std::hypot(x, y) > 0.035 - d) continue;
+          atoms << ++n << " " << type << " " << d << " 2500 " << x << " " << y << " " << z << "\n";
+          velocities << n << " " << 0.5 * std::sin(1.7 * n) << " " << 0.5 * std::cos(2.3 * n) << " "
+                     << 0.5 * std::sin(0.9 * n) << " 0 0 0\n";
+        }
+  }
+  std::ofstream(p) << "lattice for the bench test\n\n" << n << " atoms\n2 atom types\n\n"
+                   << "-0.036 0.036 xlo xhi\n-0.036 0.036 ylo yhi\n-0.036 0.036 zlo zhi\n\nAtoms\n\n"
+                   << atoms.str() << "\nVelocities\n\n" << velocities.str();
+  return p;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+int bench(const fs::path& dir, const std::vector<std::string>& args, std::string& out) {
+  std::vector<std::string> argv = {SEGWAVE_STUDY_BINARY, "bench"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const fs::path log = dir / "bench.out";
+  fs::remove(log);
+  const int code = e2e::wait_exit(e2e::spawn(argv, log.string()));
+  out = slurp(log);
+  return code;
+}
+
+std::string field(const std::string& json, const std::string& key) {
+  std::smatch m;
+  if (!std::regex_search(json, m, std::regex("\"" + key + "\": (\"[^\"]*\"|[-0-9.e]+)"))) return "";
+  return m[1];
+}
+
+}  // namespace
+
+TEST(Bench, AlternatingThreadCountsComputeTheStepsOfAPlainRun) {
+  const fs::path dir = bench_dir("alternate");
+  const std::string data = write_lattice(dir).string();
+  const std::vector<std::string> common = {"--initial", data, "--dt", "2e-6", "--warmup", "100", "--steps", "1200",
+                                           "--format", "json"};
+  std::string plain, mixed;
+  std::vector<std::string> a = common;
+  a.insert(a.end(), {"--threads", "1"});
+  ASSERT_EQ(bench(dir, a, plain), 0) << plain;
+  std::vector<std::string> b = common;
+  b.insert(b.end(), {"--alternate", "2,1,3", "--block", "100"});
+  ASSERT_EQ(bench(dir, b, mixed), 0) << mixed;
+  const std::string hash = field(plain, "state_hash");
+  ASSERT_FALSE(hash.empty()) << plain;
+  EXPECT_EQ(field(mixed, "state_hash"), hash) << mixed;
+  ASSERT_NE(field(plain, "neighbor_rebuilds"), "0") << "the timed steps must span list rebuilds: " << plain;
+  EXPECT_EQ(field(mixed, "neighbor_rebuilds"), field(plain, "neighbor_rebuilds"));
+  EXPECT_EQ(field(mixed, "contacts_per_particle"), field(plain, "contacts_per_particle"));
+  EXPECT_EQ(field(mixed, "rounds"), "4");  // 1200 steps / (3 counts x 100 steps)
+  // Each count's blocks: a third of the steps, and the first count's speed-up over itself is 1.
+  EXPECT_NE(mixed.find("{\"threads\": 2, \"steps\": 400, "), std::string::npos) << mixed;
+  EXPECT_NE(mixed.find("{\"threads\": 3, \"steps\": 400, "), std::string::npos) << mixed;
+  EXPECT_NE(mixed.find("\"speedup\": 1.0000, \"speedup_round_median\": 1.0000"), std::string::npos) << mixed;
+}
+
+TEST(Bench, BadAlternateOptionsAreRefusedNamingTheValue) {
+  const fs::path dir = bench_dir("refused");
+  const struct {
+    std::vector<std::string> args;
+    std::string message;
+  } cases[] = {
+      {{"--alternate", "1"}, "--alternate = \"1\": give two or more thread counts"},
+      {{"--alternate", "1,0"}, "--alternate = \"1,0\": \"0\" is not a thread count; allowed: integers >= 1"},
+      {{"--alternate", "2,2"}, "--alternate = \"2,2\": thread count 2 appears twice"},
+      {{"--alternate", "1,2", "--threads", "2"}, "--threads = 2 and --alternate = \"1,2\": give one of them"},
+      {{"--alternate", "1,2", "--steps", "3000"},
+       "--steps = 3000: with --alternate = \"1,2\" and --block = 1000 it must be a multiple of 2000"},
+      {{"--alternate", "1,2", "--block", "-5"}, "--block = -5: must be > 0"},
+      {{"--block", "10"}, "--block = 10: only with --alternate"},
+  };
+  for (const auto& c : cases) {
+    std::string out;
+    EXPECT_EQ(bench(dir, c.args, out), 2) << out;
+    EXPECT_NE(out.find(c.message), std::string::npos) << out;
+  }
+}
