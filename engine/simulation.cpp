@@ -986,9 +986,12 @@ void Simulation::set_threads(int threads) {
   state_.params.numerics.threads = threads;
   const int nt = thread_count(state_.params);
   if (static_cast<int>(share_.size()) == nt) return;
-  // A new team starts from an even split, measured afresh, with its own shadow copies.
+  // A team of a size seen before takes up the split it had measured, a new one an even split;
+  // either writes its shadow copies afresh.
+  kept_shares_[static_cast<int>(share_.size())] = share_;
+  const auto kept = kept_shares_.find(nt);
+  share_ = kept != kept_shares_.end() ? kept->second : std::vector<double>(nt, 1.0 / nt);
   load_.assign(nt, ThreadLoad{});
-  share_.assign(nt, 1.0 / nt);
   balance_steps_ = 0;
   publish_shadow_all();
 }

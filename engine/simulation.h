@@ -5,6 +5,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -200,6 +201,7 @@ class Simulation {
   // each thread. Only the split changes, never the arithmetic or its order.
   std::vector<int64_t> work_prefix_;
   std::vector<double> share_;
+  std::map<int, std::vector<double>> kept_shares_;  // by team size, for set_threads()
   struct alignas(64) ThreadLoad {
     double busy = 0;  // seconds of work (not waiting) since the last rebalance
     double work = 0;  // work-estimate units done in them

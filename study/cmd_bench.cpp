@@ -1,5 +1,7 @@
 // `study bench`: times the paper scene; the figure the LAMMPS comparison divides by.
 #include <omp.h>
+#include <pthread.h>
+#include <sched.h>
 
 #include <algorithm>
 #include <chrono>
@@ -7,6 +9,7 @@
 #include <iostream>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 
 #include "cli_util.h"
 #include "lammps_data.h"
@@ -53,40 +56,126 @@ double median_of(std::vector<double> xs) {
   return k == 0 ? 0.0 : (k % 2 ? xs[k / 2] : 0.5 * (xs[k / 2 - 1] + xs[k / 2]));
 }
 
-// `--alternate`: the timed steps in rounds of one block per thread count, the order reversed
-// every other round (A B, B A, ...), so that a host whose speed drifts slows every count alike.
-// The state is that of any one count (the engine's bits do not depend on the thread count, not
-// even when it changes between calls), so its state_hash equals that of a plain run.
-int report_alternating(Simulation& sim, const std::vector<int>& counts, int64_t steps, int64_t block, int64_t warmup,
-                       double setup_s, const std::string& format) {
-  const std::size_t nc = counts.size();
-  const int64_t rounds = steps / (block * static_cast<int64_t>(nc));
+// The CPUs this process may run on (its affinity mask), ascending.
+std::vector<int> allowed_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (pthread_getaffinity_np(pthread_self(), sizeof set, &set) != 0) return {};
+  std::vector<int> out;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &set)) out.push_back(c);
+  return out;
+}
+
+// Binds the calling thread to one CPU for its lifetime, then restores its mask (cpu < 0: no-op).
+// Only one-thread blocks are bound: OpenMP's workers, started in the unbound blocks, inherit
+// the whole mask.
+class PinnedTo {
+ public:
+  explicit PinnedTo(int cpu) : active_(cpu >= 0) {
+    if (!active_) return;
+    pthread_getaffinity_np(pthread_self(), sizeof saved_, &saved_);
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(cpu, &one);
+    if (pthread_setaffinity_np(pthread_self(), sizeof one, &one) != 0)
+      throw std::runtime_error("study bench: cannot bind the thread to CPU " + std::to_string(cpu));
+  }
+  ~PinnedTo() {
+    if (active_) pthread_setaffinity_np(pthread_self(), sizeof saved_, &saved_);
+  }
+  PinnedTo(const PinnedTo&) = delete;
+  PinnedTo& operator=(const PinnedTo&) = delete;
+
+ private:
+  bool active_;
+  cpu_set_t saved_;
+};
+
+// One kind of block of an alternating run: a thread count, and for --per-cpu one-thread blocks
+// the CPU they are bound to (-1: not bound).
+struct BlockKind {
+  int threads;
+  int cpu;
+};
+
+std::vector<BlockKind> block_kinds(const std::vector<int>& counts, bool per_cpu) {
+  std::vector<BlockKind> kinds;
+  for (int t : counts) {
+    if (per_cpu && t == 1) {
+      for (int cpu : allowed_cpus()) kinds.push_back({1, cpu});
+    } else {
+      kinds.push_back({t, -1});
+    }
+  }
+  return kinds;
+}
+
+void run_block(Simulation& sim, const BlockKind& kind, int64_t steps) {
+  sim.set_threads(kind.threads);
+  const PinnedTo pin(kind.cpu);
+  sim.run(steps);
+}
+
+// `--alternate`: the timed steps in rounds of one block per kind, the order reversed every
+// other round (A B, B A, ...), so that a host whose speed drifts slows every count alike. A
+// count's speed is its particles x steps over the seconds of its blocks; with --per-cpu, the
+// one-thread speed is the mean of the speeds bound to each CPU (on a host whose cores run at
+// different speeds, a one-thread run measures whichever core it lands on). The state is that
+// of any one count (the engine's bits do not depend on the thread count, not even when it
+// changes between calls), so its state_hash equals that of a plain run.
+int report_alternating(Simulation& sim, const std::vector<int>& counts, const std::vector<BlockKind>& kinds,
+                       int64_t steps, int64_t block, int64_t warmup, double setup_s, const std::string& format) {
+  const std::size_t nk = kinds.size(), nc = counts.size();
+  const int64_t rounds = steps / (block * static_cast<int64_t>(nk));
   const int64_t builds0 = sim.state().neighbor_builds;
   const int64_t contacts0 = sim.last_stats().pair_contacts_total;
-  std::vector<double> seconds(nc, 0.0);
+  const double n = static_cast<double>(sim.state().size());
+  std::vector<double> seconds(nk, 0.0);
+  // Speed of count c from per-kind seconds of `steps_each` steps: the mean over its kinds.
+  const auto count_speed = [&](std::size_t c, const std::vector<double>& secs, int64_t steps_each) {
+    double sum = 0.0;
+    int m = 0;
+    for (std::size_t k = 0; k < nk; ++k)
+      if (kinds[k].threads == counts[c]) {
+        sum += n * static_cast<double>(steps_each) / secs[k];
+        ++m;
+      }
+    return sum / m;
+  };
   std::vector<std::vector<double>> round_speedup(nc);  // per round: count c's speed over the first count's
   for (int64_t r = 0; r < rounds; ++r) {
-    std::vector<double> took(nc, 0.0);
-    for (std::size_t q = 0; q < nc; ++q) {
-      const std::size_t c = r % 2 == 0 ? q : nc - 1 - q;
-      sim.set_threads(counts[c]);
+    std::vector<double> took(nk, 0.0);
+    for (std::size_t q = 0; q < nk; ++q) {
+      const std::size_t k = r % 2 == 0 ? q : nk - 1 - q;
       const auto t0 = std::chrono::steady_clock::now();
-      sim.run(block);
-      took[c] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      seconds[c] += took[c];
+      run_block(sim, kinds[k], block);
+      took[k] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      seconds[k] += took[k];
     }
-    for (std::size_t c = 0; c < nc; ++c) round_speedup[c].push_back(took[0] / took[c]);
+    for (std::size_t c = 0; c < nc; ++c)
+      round_speedup[c].push_back(count_speed(c, took, block) / count_speed(0, took, block));
   }
   const SimulationState& s = sim.state();
-  const double n = static_cast<double>(s.size());
-  const int64_t per_count = rounds * block;
+  const int64_t per_kind = rounds * block;
   const double cpp = 2.0 * static_cast<double>(sim.last_stats().pair_contacts_total - contacts0) /
                      static_cast<double>(steps) / n;
   const int64_t rebuilds = s.neighbor_builds - builds0;
   const std::string hash = hex64(state_hash(s));
   double total = 0.0;
   for (double x : seconds) total += x;
-  const auto pss = [&](std::size_t c) { return n * static_cast<double>(per_count) / seconds[c]; };
+  const auto pss = [&](std::size_t c) { return count_speed(c, seconds, per_kind); };
+  const auto kind_pss = [&](std::size_t k) { return n * static_cast<double>(per_kind) / seconds[k]; };
+  const auto steps_of = [&](std::size_t c) {
+    int64_t m = 0;
+    for (const BlockKind& k : kinds) m += k.threads == counts[c] ? per_kind : 0;
+    return m;
+  };
+  const auto seconds_of = [&](std::size_t c) {
+    double m = 0.0;
+    for (std::size_t k = 0; k < nk; ++k) m += kinds[k].threads == counts[c] ? seconds[k] : 0.0;
+    return m;
+  };
   if (format == "json") {
     std::printf("{\"particles\": %zu, \"steps\": %lld, \"block_steps\": %lld, \"rounds\": %lld, \"threads_list\": [",
                 s.size(), static_cast<long long>(steps), static_cast<long long>(block), static_cast<long long>(rounds));
@@ -95,10 +184,18 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, int64_t 
     for (std::size_t c = 0; c < nc; ++c) {
       std::printf("%s{\"threads\": %d, \"steps\": %lld, \"seconds\": %.6f, \"particle_steps_per_s\": %.1f, "
                   "\"speedup\": %.4f, \"speedup_round_median\": %.4f, \"speedup_per_round\": [",
-                  c ? ", " : "", counts[c], static_cast<long long>(per_count), seconds[c], pss(c), pss(c) / pss(0),
+                  c ? ", " : "", counts[c], static_cast<long long>(steps_of(c)), seconds_of(c), pss(c), pss(c) / pss(0),
                   median_of(round_speedup[c]));
       for (std::size_t r = 0; r < round_speedup[c].size(); ++r) std::printf("%s%.4f", r ? ", " : "", round_speedup[c][r]);
-      std::printf("]}");
+      std::printf("]");
+      bool first = true;
+      for (std::size_t k = 0; k < nk; ++k) {
+        if (kinds[k].threads != counts[c] || kinds[k].cpu < 0) continue;
+        std::printf("%s{\"cpu\": %d, \"particle_steps_per_s\": %.1f}", first ? ", \"per_cpu\": [" : ", ", kinds[k].cpu,
+                    kind_pss(k));
+        first = false;
+      }
+      std::printf("%s}", first ? "" : "]");
     }
     std::printf("], \"contacts_per_particle\": %.4f, \"neighbor_rebuilds\": %lld, \"dt\": %.9g, \"warmup_steps\": %lld, "
                 "\"setup_seconds\": %.3f, \"state_hash\": \"%s\", \"version\": \"%s\", \"git_commit\": \"%s\", "
@@ -110,12 +207,16 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, int64_t 
     std::printf("dt                   %.4g s\n", sim.constants().dt);
     std::printf("timed steps          %lld in %lld rounds of %zu blocks of %lld steps (after %lld warm-up steps; "
                 "setup %.1f s)\n",
-                static_cast<long long>(steps), static_cast<long long>(rounds), nc, static_cast<long long>(block),
+                static_cast<long long>(steps), static_cast<long long>(rounds), nk, static_cast<long long>(block),
                 static_cast<long long>(warmup), setup_s);
     std::printf("threads  seconds  particle-steps / s  speed-up  median per round\n");
-    for (std::size_t c = 0; c < nc; ++c)
-      std::printf("%7d  %7.3f  %18.3g  %7.3fx  %7.3fx\n", counts[c], seconds[c], pss(c), pss(c) / pss(0),
+    for (std::size_t c = 0; c < nc; ++c) {
+      std::printf("%7d  %7.3f  %18.3g  %7.3fx  %7.3fx\n", counts[c], seconds_of(c), pss(c), pss(c) / pss(0),
                   median_of(round_speedup[c]));
+      for (std::size_t k = 0; k < nk; ++k)
+        if (kinds[k].threads == counts[c] && kinds[k].cpu >= 0)
+          std::printf("         bound to CPU %d: %.3g particle-steps / s\n", kinds[k].cpu, kind_pss(k));
+    }
     std::printf("contacts / particle  %.3f\n", cpp);
     std::printf("neighbour rebuilds   %lld\n", static_cast<long long>(rebuilds));
     std::printf("state_hash           %s\n", hash.c_str());
@@ -130,6 +231,7 @@ int cmd_bench(const std::vector<std::string>& args) {
   int64_t steps = 20000, warmup = 2000;
   int threads = 0;
   int64_t block = 1000;
+  bool per_cpu = false;
   std::string format = "table", initial, preset = "paper", alternate;
   po::options_description desc("bench options");
   desc.add_options()
@@ -146,6 +248,9 @@ int cmd_bench(const std::vector<std::string>& args) {
        "time one run in blocks of --block steps with these thread counts in turn (e.g. 1,2; "
        "order reversed every round), and report each count's speed and the speed-ups")
       ("block", po::value(&block)->default_value(block), "steps per block with --alternate")
+      ("per-cpu", po::bool_switch(&per_cpu),
+       "with --alternate: one-thread blocks once bound to each CPU the process may use; the one-thread "
+       "speed is their mean")
       ("format", po::value(&format)->default_value(format), "table | json");
   po::variables_map vm;
   if (!parse_options("bench", args, desc, vm)) return 0;
@@ -154,20 +259,25 @@ int cmd_bench(const std::vector<std::string>& args) {
   if (warmup < 0) throw UsageError("--warmup = " + std::to_string(warmup) + ": must be >= 0");
   if (threads < 0) throw UsageError("--threads = " + std::to_string(threads) + ": must be >= 0");
   std::vector<int> counts;
+  std::vector<BlockKind> kinds;
   if (vm.count("alternate")) {
     if (!vm["threads"].defaulted())
       throw UsageError("--threads = " + std::to_string(threads) + " and --alternate = \"" + alternate +
                        "\": give one of them");
     counts = parse_thread_list(alternate);
+    if (per_cpu && std::find(counts.begin(), counts.end(), 1) == counts.end())
+      throw UsageError("--per-cpu with --alternate = \"" + alternate + "\": the list must contain 1");
+    kinds = block_kinds(counts, per_cpu);
     if (block <= 0) throw UsageError("--block = " + std::to_string(block) + ": must be > 0");
-    const int64_t round = block * static_cast<int64_t>(counts.size());
+    const int64_t round = block * static_cast<int64_t>(kinds.size());
     if (steps % round != 0)
-      throw UsageError("--steps = " + std::to_string(steps) + ": with --alternate = \"" + alternate + "\" and --block = " +
-                       std::to_string(block) + " it must be a multiple of " + std::to_string(round) +
-                       " (whole rounds, the same steps for every count)");
+      throw UsageError("--steps = " + std::to_string(steps) + ": with --alternate = \"" + alternate + "\"" +
+                       (per_cpu ? " --per-cpu (" + std::to_string(kinds.size()) + " blocks per round)" : std::string()) +
+                       " and --block = " + std::to_string(block) + " it must be a multiple of " + std::to_string(round) +
+                       " (whole rounds, the same steps for every block)");
     threads = counts.front();
-  } else if (!vm["block"].defaulted()) {
-    throw UsageError("--block = " + std::to_string(block) + ": only with --alternate");
+  } else if (!vm["block"].defaulted() || per_cpu) {
+    throw UsageError(std::string(per_cpu ? "--per-cpu" : "--block = " + std::to_string(block)) + ": only with --alternate");
   }
 
   SimulationParams p = preset_params(preset, ratio);
@@ -177,13 +287,20 @@ int cmd_bench(const std::vector<std::string>& args) {
   p.numerics.skin = skin;
   const auto t_setup = std::chrono::steady_clock::now();
   Simulation sim = initial.empty() ? build_scene(p) : Simulation(read_lammps_data(initial, p));
-  sim.run(warmup);
+  if (counts.empty()) {
+    sim.run(warmup);
+  } else {
+    // The warm-up, too, in blocks with each count in turn: every count's team has run (threads
+    // started, caches filled, split measured) before the first timed block.
+    for (int64_t done = 0, k = 0; done < warmup; done += block, ++k)
+      run_block(sim, kinds[k % kinds.size()], std::min(block, warmup - done));
+  }
   const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_setup).count();
 
   const int64_t builds0 = sim.state().neighbor_builds;
   const StepTimings timings0 = sim.timings();
   const int64_t contacts0 = sim.last_stats().pair_contacts_total;
-  if (!counts.empty()) return report_alternating(sim, counts, steps, block, warmup, setup_s, format);
+  if (!counts.empty()) return report_alternating(sim, counts, kinds, steps, block, warmup, setup_s, format);
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(steps);
   const int64_t contact_sum = sim.last_stats().pair_contacts_total - contacts0;

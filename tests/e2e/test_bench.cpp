@@ -1,6 +1,7 @@
 // `study bench` as the benchmark scripts drive it: the JSON line, and `--alternate`, whose one
 // run with changing thread counts must compute the very steps of a plain run (same state_hash).
 #include <gtest/gtest.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -97,6 +98,35 @@ TEST(Bench, AlternatingThreadCountsComputeTheStepsOfAPlainRun) {
   EXPECT_NE(mixed.find("\"speedup\": 1.0000, \"speedup_round_median\": 1.0000"), std::string::npos) << mixed;
 }
 
+// --per-cpu: the one-thread blocks run once bound to each CPU the process may use; still the
+// steps of a plain run.
+TEST(Bench, PerCpuOneThreadBlocksComputeTheStepsOfAPlainRunToo) {
+  const fs::path dir = bench_dir("per-cpu");
+  const std::string data = write_lattice(dir).string();
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  ASSERT_EQ(sched_getaffinity(0, sizeof set, &set), 0);
+  const int cpus = CPU_COUNT(&set);
+  const int64_t steps = 2 * (cpus + 1) * 60;  // two rounds: one block per CPU, one with 2 threads
+  std::string plain, mixed;
+  ASSERT_EQ(bench(dir, {"--initial", data, "--dt", "2e-6", "--warmup", "100", "--steps", std::to_string(steps),
+                        "--threads", "2", "--format", "json"},
+                  plain),
+            0)
+      << plain;
+  ASSERT_EQ(bench(dir, {"--initial", data, "--dt", "2e-6", "--warmup", "100", "--steps", std::to_string(steps),
+                        "--alternate", "1,2", "--per-cpu", "--block", "60", "--format", "json"},
+                  mixed),
+            0)
+      << mixed;
+  EXPECT_EQ(field(mixed, "state_hash"), field(plain, "state_hash")) << mixed;
+  EXPECT_EQ(field(mixed, "rounds"), "2");
+  std::size_t bound = 0;
+  for (std::size_t at = mixed.find("{\"cpu\": "); at != std::string::npos; at = mixed.find("{\"cpu\": ", at + 1)) ++bound;
+  EXPECT_EQ(bound, static_cast<std::size_t>(cpus)) << mixed;
+  EXPECT_NE(mixed.find("{\"threads\": 1, \"steps\": " + std::to_string(2 * cpus * 60) + ", "), std::string::npos) << mixed;
+}
+
 TEST(Bench, BadAlternateOptionsAreRefusedNamingTheValue) {
   const fs::path dir = bench_dir("refused");
   const struct {
@@ -111,6 +141,8 @@ TEST(Bench, BadAlternateOptionsAreRefusedNamingTheValue) {
        "--steps = 3000: with --alternate = \"1,2\" and --block = 1000 it must be a multiple of 2000"},
       {{"--alternate", "1,2", "--block", "-5"}, "--block = -5: must be > 0"},
       {{"--block", "10"}, "--block = 10: only with --alternate"},
+      {{"--per-cpu"}, "--per-cpu: only with --alternate"},
+      {{"--alternate", "2,3", "--per-cpu"}, "--per-cpu with --alternate = \"2,3\": the list must contain 1"},
   };
   for (const auto& c : cases) {
     std::string out;
