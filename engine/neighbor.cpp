@@ -40,6 +40,7 @@ struct CellIndex {
   std::vector<int32_t> start;    // per cell, into members
   std::vector<int32_t> members;  // particle indices, ascending within a cell
   std::vector<int32_t> cell;     // cell of each particle
+  bool sorted = true;            // cell[] never decreases: members[k] == k
 };
 
 CellIndex index_cells(const CellGrid& grid, const std::vector<Eigen::Vector3d>& x) {
@@ -50,6 +51,7 @@ CellIndex index_cells(const CellGrid& grid, const std::vector<Eigen::Vector3d>& 
   for (int i = 0; i < n; ++i) {
     ci.cell[i] = grid.cell_of(x[i]);
     ++ci.start[ci.cell[i] + 1];
+    ci.sorted = ci.sorted && (i == 0 || ci.cell[i] >= ci.cell[i - 1]);
   }
   for (int c = 0; c < grid.count(); ++c) ci.start[c + 1] += ci.start[c];
   ci.members.resize(n);
@@ -58,7 +60,10 @@ CellIndex index_cells(const CellGrid& grid, const std::vector<Eigen::Vector3d>& 
   return ci;
 }
 
-// Calls visit(j) for every j > i within cutoff of i, cells scanned in a fixed order.
+// Calls visit(j) for every j > i within cutoff of i, cells scanned in a fixed order. When the
+// particles are in cell order (ci.sorted), the cells before i's hold only smaller indices and
+// are skipped, and i's own cell is scanned from i + 1: the same visits, in the same order, as
+// the full scan with its j > i test (the list does not depend on this).
 template <typename Visit>
 void for_each_candidate(const CellGrid& grid, const CellIndex& ci, const std::vector<Eigen::Vector3d>& x,
                         const std::vector<double>& radius, double skin, int i, Visit&& visit) {
@@ -77,7 +82,9 @@ void for_each_candidate(const CellGrid& grid, const CellIndex& ci, const std::ve
         const int xx = cx + dx;
         if (xx < 0 || xx >= grid.dims[0]) continue;
         const int cell = (z * grid.dims[1] + y) * grid.dims[0] + xx;
-        for (int k = ci.start[cell]; k < ci.start[cell + 1]; ++k) {
+        if (ci.sorted && cell < c) continue;
+        const int begin = ci.sorted && cell == c ? i + 1 : ci.start[cell];
+        for (int k = begin; k < ci.start[cell + 1]; ++k) {
           const int j = ci.members[k];
           if (j <= i) continue;
           const double cut = radius[i] + radius[j] + skin;

@@ -1,4 +1,5 @@
 add_executable(segwave_unit_tests
+  test_neighbor.cpp
   test_observables.cpp
   test_params.cpp
   test_sweep.cpp
