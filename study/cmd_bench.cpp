@@ -7,7 +7,6 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
-#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -132,16 +131,15 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, const st
   const int64_t contacts0 = sim.last_stats().pair_contacts_total;
   const double n = static_cast<double>(sim.state().size());
   std::vector<double> seconds(nk, 0.0);
+  std::vector<std::vector<std::size_t>> kinds_of(nc);  // the kinds of each count
+  for (std::size_t c = 0; c < nc; ++c)
+    for (std::size_t k = 0; k < nk; ++k)
+      if (kinds[k].threads == counts[c]) kinds_of[c].push_back(k);
   // Speed of count c from per-kind seconds of `steps_each` steps: the mean over its kinds.
   const auto count_speed = [&](std::size_t c, const std::vector<double>& secs, int64_t steps_each) {
     double sum = 0.0;
-    int m = 0;
-    for (std::size_t k = 0; k < nk; ++k)
-      if (kinds[k].threads == counts[c]) {
-        sum += n * static_cast<double>(steps_each) / secs[k];
-        ++m;
-      }
-    return sum / m;
+    for (std::size_t k : kinds_of[c]) sum += n * static_cast<double>(steps_each) / secs[k];
+    return sum / static_cast<double>(kinds_of[c].size());
   };
   std::vector<std::vector<double>> round_speedup(nc);  // per round: count c's speed over the first count's
   for (int64_t r = 0; r < rounds; ++r) {
@@ -166,14 +164,10 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, const st
   for (double x : seconds) total += x;
   const auto pss = [&](std::size_t c) { return count_speed(c, seconds, per_kind); };
   const auto kind_pss = [&](std::size_t k) { return n * static_cast<double>(per_kind) / seconds[k]; };
-  const auto steps_of = [&](std::size_t c) {
-    int64_t m = 0;
-    for (const BlockKind& k : kinds) m += k.threads == counts[c] ? per_kind : 0;
-    return m;
-  };
+  const auto steps_of = [&](std::size_t c) { return per_kind * static_cast<int64_t>(kinds_of[c].size()); };
   const auto seconds_of = [&](std::size_t c) {
     double m = 0.0;
-    for (std::size_t k = 0; k < nk; ++k) m += kinds[k].threads == counts[c] ? seconds[k] : 0.0;
+    for (std::size_t k : kinds_of[c]) m += seconds[k];
     return m;
   };
   if (format == "json") {
@@ -189,8 +183,8 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, const st
       for (std::size_t r = 0; r < round_speedup[c].size(); ++r) std::printf("%s%.4f", r ? ", " : "", round_speedup[c][r]);
       std::printf("]");
       bool first = true;
-      for (std::size_t k = 0; k < nk; ++k) {
-        if (kinds[k].threads != counts[c] || kinds[k].cpu < 0) continue;
+      for (std::size_t k : kinds_of[c]) {
+        if (kinds[k].cpu < 0) continue;
         std::printf("%s{\"cpu\": %d, \"particle_steps_per_s\": %.1f}", first ? ", \"per_cpu\": [" : ", ", kinds[k].cpu,
                     kind_pss(k));
         first = false;
@@ -213,8 +207,8 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, const st
     for (std::size_t c = 0; c < nc; ++c) {
       std::printf("%7d  %7.3f  %18.3g  %7.3fx  %7.3fx\n", counts[c], seconds_of(c), pss(c), pss(c) / pss(0),
                   median_of(round_speedup[c]));
-      for (std::size_t k = 0; k < nk; ++k)
-        if (kinds[k].threads == counts[c] && kinds[k].cpu >= 0)
+      for (std::size_t k : kinds_of[c])
+        if (kinds[k].cpu >= 0)
           std::printf("         bound to CPU %d: %.3g particle-steps / s\n", kinds[k].cpu, kind_pss(k));
     }
     std::printf("contacts / particle  %.3f\n", cpp);

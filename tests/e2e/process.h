@@ -22,4 +22,7 @@ int wait_exit(Child c);
 // Waits at most `seconds`; returns true and sets `code` if it ended.
 bool wait_exit_for(Child c, double seconds, int& code);
 
+// The whole content of a file ("" if it cannot be read).
+std::string slurp(const std::string& path);
+
 }  // namespace segwave::e2e

@@ -48,12 +48,7 @@ fs::path write_lattice(const fs::path& dir) {
   return p;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string slurp(const fs::path& p) { return e2e::slurp(p.string()); }
 
 int bench(const fs::path& dir, const std::vector<std::string>& args, std::string& out) {
   std::vector<std::string> argv = {SEGWAVE_STUDY_BINARY, "bench"};

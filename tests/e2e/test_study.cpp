@@ -22,12 +22,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string slurp(const fs::path& p) { return e2e::slurp(p.string()); }
 
 // A fresh directory holding examples/tiny.toml, optionally edited.
 fs::path study_dir(const std::string& name, const std::string& from = "", const std::string& to = "") {
