@@ -3,16 +3,20 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <limits>
 #include <map>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <utility>
 
+#include "format.h"
 #include "transaction.h"
 
 namespace segwave::db {
@@ -95,6 +99,14 @@ CREATE TABLE summary (
   last_time           REAL
 );
 PRAGMA application_id = 1397184342;
+)sql",
+    // v2: the observable registry (engine/observable_registry.h). Its columns (samples: one per
+    // per-sample observable; profile: one per per-slice observable; summary: <plateau>,
+    // <plateau>_stderr, <plateau>_block_stderr per plateau observable) are added by
+    // add_registry_columns(), which runs after the migrations on every read-write open, so that a
+    // newly registered observable needs no schema version of its own.
+    R"sql(
+ALTER TABLE summary ADD COLUMN front_high_arrival_time REAL;
 )sql",
 };
 constexpr int kKnownVersion = static_cast<int>(sizeof kMigrations / sizeof kMigrations[0]);
@@ -279,6 +291,39 @@ std::string ratio_clause(int i) {
   return out;
 }
 
+// Names of the columns of `table` (PRAGMA table_info).
+std::set<std::string> table_columns(sqlite3* db, const char* table, const fs::path& path) {
+  Statement s(db, (std::string("SELECT name FROM pragma_table_info('") + table + "')").c_str(), path);
+  std::set<std::string> names;
+  while (s.step()) names.insert(s.text(0));
+  return names;
+}
+
+// "alias.name" where the table has the column, else "NULL" (a database of an older schema
+// opened read-only reads the columns it lacks as NULL).
+std::string column_or_null(const std::set<std::string>& have, const char* alias, std::string_view name) {
+  const std::string n(name);
+  return have.count(n) ? std::string(alias) + "." + n : std::string("NULL");
+}
+
+// The registry columns a table must have: (table, column) pairs.
+std::vector<std::pair<const char*, std::string>> registry_columns() {
+  std::vector<std::pair<const char*, std::string>> out;
+  for (const ObservableSpec& o : kObservables)
+    out.emplace_back(o.shape == ObservableShape::per_sample ? "samples" : "profile", std::string(o.name));
+  for (const std::size_t i : plateau_observables()) {
+    const std::string base(kObservables[i].plateau);
+    for (const char* suffix : {"", "_stderr", "_block_stderr"}) out.emplace_back("summary", base + suffix);
+  }
+  return out;
+}
+
+std::string placeholders(int first, int count) {
+  std::string out;
+  for (int k = 0; k < count; ++k) out += (k ? ", ?" : "?") + std::to_string(first + k);
+  return out;
+}
+
 constexpr const char* kRunColumns =
     "r.key, r.density_ratio, r.replica, r.seed, r.axes, r.params_text, r.status, r.error, r.step, r.total_steps, "
     "r.time, r.duration, r.particle_steps_per_s, r.wall_seconds, r.engine_version, r.git_commit, r.host, "
@@ -346,8 +391,9 @@ Database::Database(const fs::path& path, OpenMode mode) : path_(path) {
       migrate();
     } else {
       const int version = schema_version();
-      if (version != kSchemaVersion)
-        throw DatabaseError(path.string() + " has schema version " + std::to_string(version) + ", expected " +
+      // Older schemas are read as they are: the columns they lack read as NULL.
+      if (version < 1 || version > kSchemaVersion)
+        throw DatabaseError(path.string() + " has schema version " + std::to_string(version) + ", expected 1 to " +
                             std::to_string(kSchemaVersion) + (version == 0 ? " (an empty database)" : "") +
                             ": open it read-write (study run or study reindex) to create or migrate it");
     }
@@ -399,9 +445,30 @@ void Database::exec(const char* sql) const {
 
 int Database::schema_version() const { return static_cast<int>(pragma_int(db_, "PRAGMA user_version", path_)); }
 
+bool Database::registry_columns_present() const {
+  std::map<std::string, std::set<std::string>> have;
+  for (const auto& [table, column] : registry_columns()) {
+    auto it = have.find(table);
+    if (it == have.end()) it = have.emplace(table, table_columns(db_, table, path_)).first;
+    if (!it->second.count(column)) return false;
+  }
+  return true;
+}
+
+void Database::add_registry_columns() {
+  std::map<std::string, std::set<std::string>> have;
+  for (const auto& [table, column] : registry_columns()) {
+    auto it = have.find(table);
+    if (it == have.end()) it = have.emplace(table, table_columns(db_, table, path_)).first;
+    if (it->second.count(column)) continue;
+    exec(("ALTER TABLE " + std::string(table) + " ADD COLUMN " + column + " REAL").c_str());
+    it->second.insert(column);
+  }
+}
+
 void Database::migrate() {
   // Cheap check first: an up-to-date database needs no write lock (readers open read-write too).
-  if (schema_version() == kSchemaVersion) return;
+  if (schema_version() == kSchemaVersion && registry_columns_present()) return;
   Transaction tx(*this);
   const int version = schema_version();  // again, under the write lock: another process may have migrated
   if (version > kKnownVersion)
@@ -411,6 +478,7 @@ void Database::migrate() {
     exec(kMigrations[v - 1]);
     exec(("PRAGMA user_version = " + std::to_string(v)).c_str());
   }
+  add_registry_columns();
   tx.commit();
 }
 
@@ -488,60 +556,65 @@ void Database::ingest_run(const RunRow& run, const ObservationLog& log, const Pl
   Statement del_samples(db_, "DELETE FROM samples WHERE run_key = ?1", path_);
   del_samples.bind(1, run.key).run();
 
-  Statement sample(db_,
-                   "INSERT INTO samples (run_key, idx, step, time, kinetic_energy, max_overlap, "
-                   "contacts_per_particle, wall_contacts_per_particle, angle_of_repose, q_mean, front, penetration) "
-                   "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
-                   path_);
-  for (std::size_t i = 0; i < log.samples(); ++i) {
-    sample.bind(1, run.key)
-        .bind(2, static_cast<int64_t>(i))
-        .bind(3, log.step[i])
-        .bind(4, log.time[i])
-        .bind(5, log.kinetic_energy[i])
-        .bind(6, log.max_overlap[i])
-        .bind(7, log.contacts_per_particle[i])
-        .bind(8, log.wall_contacts_per_particle[i])
-        .bind(9, log.angle_of_repose[i])
-        .bind(10, log.q_mean[i])
-        .bind(11, log.front[i])
-        .bind(12, log.penetration[i])
-        .run();
+  // Samples: step, time and one column per per-sample observable; profile: one row per slice
+  // with one column per per-slice observable (registry order).
+  std::vector<std::size_t> per_sample, per_slice;
+  for (std::size_t i = 0; i < kObservableCount; ++i)
+    (kObservables[i].shape == ObservableShape::per_sample ? per_sample : per_slice).push_back(i);
+  std::string sample_sql = "INSERT INTO samples (run_key, idx, step, time";
+  for (const std::size_t i : per_sample) sample_sql += ", " + std::string(kObservables[i].name);
+  sample_sql += ") VALUES (" + placeholders(1, 4 + static_cast<int>(per_sample.size())) + ")";
+  Statement sample(db_, sample_sql.c_str(), path_);
+  for (std::size_t m = 0; m < log.samples(); ++m) {
+    sample.bind(1, run.key).bind(2, static_cast<int64_t>(m)).bind(3, log.step[m]).bind(4, log.time[m]);
+    for (std::size_t c = 0; c < per_sample.size(); ++c) sample.bind(5 + static_cast<int>(c), log.columns[per_sample[c]][m]);
+    sample.run();
   }
   fault("samples");
 
-  Statement profile(db_, "INSERT INTO profile (run_key, sample_idx, slice_idx, z, q) VALUES (?1, ?2, ?3, ?4, ?5)",
-                    path_);
+  std::string profile_sql = "INSERT INTO profile (run_key, sample_idx, slice_idx, z";
+  for (const std::size_t i : per_slice) profile_sql += ", " + std::string(kObservables[i].name);
+  profile_sql += ") VALUES (" + placeholders(1, 4 + static_cast<int>(per_slice.size())) + ")";
+  Statement profile(db_, profile_sql.c_str(), path_);
   const std::size_t slices = log.slices();
-  for (std::size_t i = 0; i < log.samples(); ++i)
-    for (std::size_t k = 0; k < slices; ++k)
+  for (std::size_t m = 0; m < log.samples(); ++m)
+    for (std::size_t k = 0; k < slices; ++k) {
       profile.bind(1, run.key)
-          .bind(2, static_cast<int64_t>(i))
+          .bind(2, static_cast<int64_t>(m))
           .bind(3, static_cast<int64_t>(k))
-          .bind(4, log.slice_z[k])
-          .bind(5, log.q[i * slices + k])
-          .run();
+          .bind(4, log.slice_z[k]);
+      for (std::size_t c = 0; c < per_slice.size(); ++c)
+        profile.bind(5 + static_cast<int>(c), log.columns[per_slice[c]][m * slices + k]);
+      profile.run();
+    }
   fault("profile");
 
   Statement del_summary(db_, "DELETE FROM summary WHERE run_key = ?1", path_);
   del_summary.bind(1, run.key).run();
-  Statement summary(db_,
-                    "INSERT INTO summary (run_key, q_inf, q_inf_stderr, q_inf_block_stderr, window_start, "
-                    "window_end, window_samples, front_arrival_time, penetration_max, samples, last_time) "
-                    "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
-                    path_);
+  const std::vector<PlateauStats> plateaus = plateau_averages(log, window);
+  std::string summary_sql =
+      "INSERT INTO summary (run_key, window_start, window_end, window_samples, front_arrival_time, "
+      "front_high_arrival_time, penetration_max, samples, last_time";
+  for (const std::size_t i : plateau_observables()) {
+    const std::string base(kObservables[i].plateau);
+    summary_sql += ", " + base + ", " + base + "_stderr, " + base + "_block_stderr";
+  }
+  summary_sql += ") VALUES (" + placeholders(1, 9 + 3 * static_cast<int>(plateaus.size())) + ")";
+  Statement summary(db_, summary_sql.c_str(), path_);
   summary.bind(1, run.key)
-      .bind(2, plateau.mean)
-      .bind(3, plateau.standard_error)
-      .bind(4, plateau.block_standard_error)
-      .bind(5, window.start)
-      .bind(6, window.end)
-      .bind(7, plateau.samples)
-      .bind(8, front_arrival_time(log))
-      .bind(9, penetration_max(log))
-      .bind(10, static_cast<int64_t>(log.samples()))
-      .bind(11, log.samples() ? log.time.back() : kNaN)
-      .run();
+      .bind(2, window.start)
+      .bind(3, window.end)
+      .bind(4, plateau.samples)
+      .bind(5, front_arrival_time(log))
+      .bind(6, front_high_arrival_time(log))
+      .bind(7, penetration_max(log))
+      .bind(8, static_cast<int64_t>(log.samples()))
+      .bind(9, log.samples() ? log.time.back() : kNaN);
+  for (std::size_t k = 0; k < plateaus.size(); ++k) {
+    const int at = 10 + 3 * static_cast<int>(k);
+    summary.bind(at, plateaus[k].mean).bind(at + 1, plateaus[k].standard_error).bind(at + 2, plateaus[k].block_standard_error);
+  }
+  summary.run();
   fault("summary");
   tx.commit();
 }
@@ -581,53 +654,66 @@ std::optional<RunRow> Database::run(const std::string& key) const {
 }
 
 std::optional<SummaryRow> Database::summary(const std::string& key) const {
-  Statement s(db_,
-              "SELECT run_key, q_inf, q_inf_stderr, q_inf_block_stderr, window_start, window_end, window_samples, "
-              "front_arrival_time, penetration_max, samples, last_time FROM summary WHERE run_key = ?1",
-              path_);
+  const std::set<std::string> have = table_columns(db_, "summary", path_);
+  std::string sql =
+      "SELECT s.run_key, s.window_start, s.window_end, s.window_samples, s.front_arrival_time, " +
+      column_or_null(have, "s", "front_high_arrival_time") + ", s.penetration_max, s.samples, s.last_time";
+  for (const std::size_t i : plateau_observables()) {
+    const std::string base(kObservables[i].plateau);
+    for (const char* suffix : {"", "_stderr", "_block_stderr"}) sql += ", " + column_or_null(have, "s", base + suffix);
+  }
+  sql += " FROM summary s WHERE s.run_key = ?1";
+  Statement s(db_, sql.c_str(), path_);
   s.bind(1, key);
   if (!s.step()) return std::nullopt;
   SummaryRow r;
   r.run_key = s.text(0);
-  r.q_inf = s.real(1);
-  r.q_inf_stderr = s.real(2);
-  r.q_inf_block_stderr = s.real(3);
-  r.window_start = s.real(4);
-  r.window_end = s.real(5);
-  r.window_samples = s.integer(6);
-  r.front_arrival_time = s.real(7);
-  r.penetration_max = s.real(8);
-  r.samples = s.integer(9);
-  r.last_time = s.real(10);
+  r.window_start = s.real(1);
+  r.window_end = s.real(2);
+  r.window_samples = s.integer(3);
+  r.front_arrival_time = s.real(4);
+  r.front_high_arrival_time = s.real(5);
+  r.penetration_max = s.real(6);
+  r.samples = s.integer(7);
+  r.last_time = s.real(8);
+  for (std::size_t k = 0; k < plateau_observables().size(); ++k) {
+    const int at = 9 + 3 * static_cast<int>(k);
+    PlateauStats p;
+    p.mean = s.real(at);
+    p.standard_error = s.real(at + 1);
+    p.block_standard_error = s.real(at + 2);
+    r.plateau.push_back(p);
+  }
+  if (!r.plateau.empty()) r.plateau[0].samples = r.window_samples;
   return r;
 }
 
 ObservationLog Database::observations(const std::string& key) const {
   ReadSnapshot snapshot(*this, transaction_depth_, &Database::exec);
   ObservationLog log;
-  Statement s(db_,
-              "SELECT step, time, kinetic_energy, max_overlap, contacts_per_particle, wall_contacts_per_particle, "
-              "angle_of_repose, q_mean, front, penetration FROM samples WHERE run_key = ?1 ORDER BY idx",
-              path_);
+  std::vector<std::size_t> per_sample, per_slice;
+  for (std::size_t i = 0; i < kObservableCount; ++i)
+    (kObservables[i].shape == ObservableShape::per_sample ? per_sample : per_slice).push_back(i);
+  const std::set<std::string> sample_columns = table_columns(db_, "samples", path_);
+  std::string sql = "SELECT sa.step, sa.time";
+  for (const std::size_t i : per_sample) sql += ", " + column_or_null(sample_columns, "sa", kObservables[i].name);
+  sql += " FROM samples sa WHERE sa.run_key = ?1 ORDER BY sa.idx";
+  Statement s(db_, sql.c_str(), path_);
   s.bind(1, key);
   while (s.step()) {
     log.step.push_back(s.integer(0));
     log.time.push_back(s.real(1));
-    log.kinetic_energy.push_back(s.real(2));
-    log.max_overlap.push_back(s.real(3));
-    log.contacts_per_particle.push_back(s.real(4));
-    log.wall_contacts_per_particle.push_back(s.real(5));
-    log.angle_of_repose.push_back(s.real(6));
-    log.q_mean.push_back(s.real(7));
-    log.front.push_back(s.real(8));
-    log.penetration.push_back(s.real(9));
+    for (std::size_t c = 0; c < per_sample.size(); ++c) log.columns[per_sample[c]].push_back(s.real(2 + static_cast<int>(c)));
   }
-  Statement p(db_, "SELECT sample_idx, slice_idx, z, q FROM profile WHERE run_key = ?1 ORDER BY sample_idx, slice_idx",
-              path_);
+  const std::set<std::string> profile_columns = table_columns(db_, "profile", path_);
+  std::string psql = "SELECT p.sample_idx, p.slice_idx, p.z";
+  for (const std::size_t i : per_slice) psql += ", " + column_or_null(profile_columns, "p", kObservables[i].name);
+  psql += " FROM profile p WHERE p.run_key = ?1 ORDER BY p.sample_idx, p.slice_idx";
+  Statement p(db_, psql.c_str(), path_);
   p.bind(1, key);
   while (p.step()) {
     if (p.integer(0) == 0) log.slice_z.push_back(p.real(2));
-    log.q.push_back(p.real(3));
+    for (std::size_t c = 0; c < per_slice.size(); ++c) log.columns[per_slice[c]].push_back(p.real(3 + static_cast<int>(c)));
   }
   return log;
 }
@@ -645,67 +731,154 @@ std::vector<double> Database::density_ratios(const RunKeys& keys) const {
 }
 
 std::vector<Fig2Row> Database::query_fig2(const RunKeys& keys) const {
-  Statement s(db_,
-              ("SELECT r.density_ratio, s.q_inf, s.q_inf_stderr FROM runs r JOIN summary s ON s.run_key = r.key "
-               "WHERE r.status = 'done' AND s.q_inf IS NOT NULL AND " +
-               keys_clause("r.key", 1) + " ORDER BY r.density_ratio, r.replica, r.key")
-                  .c_str(),
-              path_);
+  const std::set<std::string> have = table_columns(db_, "summary", path_);
+  const std::vector<std::size_t>& plateau = plateau_observables();
+  std::string sql = "SELECT r.density_ratio";
+  for (const std::size_t i : plateau) {
+    const std::string base(kObservables[i].plateau);
+    sql += ", " + column_or_null(have, "s", base) + ", " + column_or_null(have, "s", base + "_stderr");
+  }
+  sql += " FROM runs r JOIN summary s ON s.run_key = r.key WHERE r.status = 'done' AND s.q_inf IS NOT NULL AND " +
+         keys_clause("r.key", 1) + " ORDER BY r.density_ratio, r.replica, r.key";
+  Statement s(db_, sql.c_str(), path_);
   bind_keys(s, 1, keys);
+  // Per ratio and plateau observable: the runs' values (NULL ones left out) and the first run's
+  // own standard error (used when there is one run).
   struct Group {
     double ratio;
-    std::vector<double> q_inf;
-    double own_stderr;
+    int64_t runs = 0;
+    std::vector<std::vector<double>> values;
+    std::vector<double> own_stderr;
   };
   std::vector<Group> groups;
   while (s.step()) {
     const double ratio = s.real(0);
-    if (groups.empty() || groups.back().ratio != ratio) groups.push_back({ratio, {}, s.real(2)});
-    groups.back().q_inf.push_back(s.real(1));
+    if (groups.empty() || groups.back().ratio != ratio) {
+      Group g{ratio, 0, std::vector<std::vector<double>>(plateau.size()), {}};
+      for (std::size_t k = 0; k < plateau.size(); ++k) g.own_stderr.push_back(s.real(2 + 2 * static_cast<int>(k)));
+      groups.push_back(std::move(g));
+    }
+    Group& g = groups.back();
+    ++g.runs;
+    for (std::size_t k = 0; k < plateau.size(); ++k) {
+      const double v = s.real(1 + 2 * static_cast<int>(k));
+      if (std::isfinite(v)) g.values[k].push_back(v);
+    }
   }
   std::vector<Fig2Row> rows;
   for (const Group& g : groups) {
-    const auto n = static_cast<double>(g.q_inf.size());
-    double sum = 0.0;
-    for (const double q : g.q_inf) sum += q;  // in replica order: the same bits every time
-    Fig2Row row{g.ratio, sum / n, g.own_stderr, static_cast<int64_t>(g.q_inf.size())};
-    if (g.q_inf.size() >= 2) {
-      double ss = 0.0;
-      for (const double q : g.q_inf) ss += (q - row.q_inf) * (q - row.q_inf);
-      row.q_inf_stderr = std::sqrt(ss / (n - 1.0)) / std::sqrt(n);
+    Fig2Row row;
+    row.density_ratio = g.ratio;
+    row.runs = g.runs;
+    for (std::size_t k = 0; k < plateau.size(); ++k) {
+      const std::vector<double>& v = g.values[k];
+      const auto n = static_cast<double>(v.size());
+      double mean = kNaN, error = v.size() == 1 ? g.own_stderr[k] : kNaN;
+      if (!v.empty()) {
+        double sum = 0.0;
+        for (const double q : v) sum += q;  // in replica order: the same bits every time
+        mean = sum / n;
+      }
+      if (v.size() >= 2) {
+        double ss = 0.0;
+        for (const double q : v) ss += (q - mean) * (q - mean);
+        error = std::sqrt(ss / (n - 1.0)) / std::sqrt(n);
+      }
+      if (k == 0) {
+        row.q_inf = mean;
+        row.q_inf_stderr = error;
+      } else {
+        row.mean.push_back(mean);
+        row.standard_error.push_back(error);
+      }
     }
-    rows.push_back(row);
+    rows.push_back(std::move(row));
   }
   return rows;
 }
 
-std::vector<FrontRow> Database::query_front(double density_ratio, const RunKeys& keys) const {
-  Statement s(db_,
-              ("SELECT sa.time, sa.front, sa.penetration, r.replica, r.key FROM runs r JOIN samples sa ON "
-               "sa.run_key = r.key WHERE " +
-               ratio_clause(1) + " AND " + keys_clause("r.key", 2) + " ORDER BY r.replica, r.key, sa.idx")
-                  .c_str(),
-              path_);
-  s.bind(1, density_ratio);
-  bind_keys(s, 2, keys);
-  std::vector<FrontRow> rows;
-  while (s.step()) rows.push_back({s.real(0), s.real(1), s.real(2), s.integer(3), s.text(4)});
-  return rows;
+namespace {
+// The per-sample or per-slice registry entries, in registry order, except those named in `skip`.
+std::vector<std::size_t> registry_entries(ObservableShape shape, std::initializer_list<std::string_view> skip = {}) {
+  std::vector<std::size_t> out;
+  for (std::size_t i = 0; i < kObservableCount; ++i)
+    if (kObservables[i].shape == shape && std::find(skip.begin(), skip.end(), kObservables[i].name) == skip.end())
+      out.push_back(i);
+  return out;
 }
 
-std::vector<ProfileRow> Database::query_profile(double density_ratio, const RunKeys& keys) const {
-  Statement s(db_,
-              ("SELECT sa.time, p.z, p.q, r.replica, r.key FROM runs r JOIN samples sa ON sa.run_key = r.key "
-               "JOIN profile p ON p.run_key = sa.run_key AND p.sample_idx = sa.idx WHERE " +
-               ratio_clause(1) + " AND " + keys_clause("r.key", 2) +
-               " ORDER BY r.replica, r.key, p.sample_idx, p.slice_idx")
-                  .c_str(),
-              path_);
+// Reads every row of `s` into a table of `columns`: the first `text_column` (or none, -1) as
+// text, the `integer_columns` as integers, the rest as numbers.
+Table read_table(Statement& s, std::vector<std::string> columns, int text_column, std::set<int> integer_columns) {
+  Table t{std::move(columns), {}};
+  while (s.step()) {
+    std::vector<Cell> row;
+    for (int c = 0; c < static_cast<int>(t.columns.size()); ++c) {
+      if (c == text_column) {
+        row.emplace_back(s.text(c));
+      } else if (integer_columns.count(c)) {
+        row.emplace_back(s.integer(c));
+      } else {
+        row.emplace_back(s.real(c));
+      }
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+}  // namespace
+
+Table Database::query_front(double density_ratio, const RunKeys& keys) const {
+  const std::set<std::string> have = table_columns(db_, "samples", path_);
+  std::vector<std::string> columns = {"t", "z_front", "penetration", "replica", "run_key"};
+  std::string sql = "SELECT sa.time, sa.front, sa.penetration, r.replica, r.key";
+  for (std::size_t i = 0; i < kObservableCount; ++i) {
+    const ObservableSpec& o = kObservables[i];
+    if (o.front_column.empty() || o.name == "front" || o.name == "penetration") continue;
+    columns.emplace_back(o.front_column);
+    sql += ", " + column_or_null(have, "sa", o.name);
+  }
+  sql += " FROM runs r JOIN samples sa ON sa.run_key = r.key WHERE " + ratio_clause(1) + " AND " +
+         keys_clause("r.key", 2) + " ORDER BY r.replica, r.key, sa.idx";
+  Statement s(db_, sql.c_str(), path_);
   s.bind(1, density_ratio);
   bind_keys(s, 2, keys);
-  std::vector<ProfileRow> rows;
-  while (s.step()) rows.push_back({s.real(0), s.real(1), s.real(2), s.integer(3), s.text(4)});
-  return rows;
+  return read_table(s, std::move(columns), 4, {3});
+}
+
+Table Database::query_profile(double density_ratio, const RunKeys& keys) const {
+  const std::set<std::string> have = table_columns(db_, "profile", path_);
+  std::vector<std::string> columns = {"t", "z", "q", "replica", "run_key"};
+  std::string sql = "SELECT sa.time, p.z, p.q, r.replica, r.key";
+  for (const std::size_t i : registry_entries(ObservableShape::per_slice, {"q"})) {
+    columns.emplace_back(kObservables[i].name);
+    sql += ", " + column_or_null(have, "p", kObservables[i].name);
+  }
+  sql += " FROM runs r JOIN samples sa ON sa.run_key = r.key JOIN profile p ON p.run_key = sa.run_key AND "
+         "p.sample_idx = sa.idx WHERE " +
+         ratio_clause(1) + " AND " + keys_clause("r.key", 2) + " ORDER BY r.replica, r.key, p.sample_idx, p.slice_idx";
+  Statement s(db_, sql.c_str(), path_);
+  s.bind(1, density_ratio);
+  bind_keys(s, 2, keys);
+  return read_table(s, std::move(columns), 4, {3});
+}
+
+Table Database::query_samples(double density_ratio, const RunKeys& keys) const {
+  const std::set<std::string> have = table_columns(db_, "samples", path_);
+  std::vector<std::string> columns = {"t"};
+  std::string sql = "SELECT sa.time";
+  for (const std::size_t i : registry_entries(ObservableShape::per_sample)) {
+    columns.emplace_back(kObservables[i].name);
+    sql += ", " + column_or_null(have, "sa", kObservables[i].name);
+  }
+  columns.insert(columns.end(), {"replica", "run_key"});
+  sql += ", r.replica, r.key FROM runs r JOIN samples sa ON sa.run_key = r.key WHERE " + ratio_clause(1) + " AND " +
+         keys_clause("r.key", 2) + " ORDER BY r.replica, r.key, sa.idx";
+  Statement s(db_, sql.c_str(), path_);
+  s.bind(1, density_ratio);
+  bind_keys(s, 2, keys);
+  const int n = static_cast<int>(columns.size());
+  return read_table(s, std::move(columns), n - 1, {n - 2});
 }
 
 std::vector<StatusRow> Database::query_status(const RunKeys& keys) const {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "analysis.h"
+#include "format.h"
 #include "records.h"
 #include "state.h"
 
@@ -41,7 +42,7 @@ using RunKeys = std::optional<std::vector<std::string>>;
 // std::optional or std::unique_ptr to open it late.
 class Database {
  public:
-  static constexpr int kSchemaVersion = 1;
+  static constexpr int kSchemaVersion = 2;
   static constexpr const char* kFileName = "results.sqlite";
   static constexpr std::chrono::milliseconds kBusyTimeout{10000};
 
@@ -83,8 +84,12 @@ class Database {
   std::vector<Fig2Row> query_fig2(const RunKeys& keys = std::nullopt) const;
   // Every sample of every run at this ratio (matched to a relative 1e-9), any status, ordered by
   // replica, key, time. Empty when no run matches.
-  std::vector<FrontRow> query_front(double density_ratio, const RunKeys& keys = std::nullopt) const;
-  std::vector<ProfileRow> query_profile(double density_ratio, const RunKeys& keys = std::nullopt) const;
+  // Columns: front "t,z_front,penetration,replica,run_key" then the other per-sample observables
+  // with a front column; profile "t,z,q,replica,run_key" then the other per-slice observables;
+  // samples "t", every per-sample observable, "replica,run_key" (registry order).
+  Table query_front(double density_ratio, const RunKeys& keys = std::nullopt) const;
+  Table query_profile(double density_ratio, const RunKeys& keys = std::nullopt) const;
+  Table query_samples(double density_ratio, const RunKeys& keys = std::nullopt) const;
   // Every run with progress and q_inf where known, ordered as runs().
   std::vector<StatusRow> query_status(const RunKeys& keys = std::nullopt) const;
 
@@ -98,6 +103,8 @@ class Database {
   void open_connection(int flags);
   void configure(OpenMode mode);
   void migrate();
+  bool registry_columns_present() const;
+  void add_registry_columns();
   void write_run_row(const RunRow& run);
   void fault(std::string_view stage) const {
     if (fault_hook_) fault_hook_(stage);

@@ -189,19 +189,20 @@ std::string axes_json(const std::vector<std::pair<std::string, double>>& axes) {
 
 Table to_table(const std::vector<Fig2Row>& rows) {
   Table t{{"density_ratio", "q_inf", "q_inf_stderr", "runs"}, {}};
-  for (const auto& r : rows) t.rows.push_back({r.density_ratio, r.q_inf, r.q_inf_stderr, r.runs});
-  return t;
-}
-
-Table to_table(const std::vector<FrontRow>& rows) {
-  Table t{{"t", "z_front", "penetration", "replica", "run_key"}, {}};
-  for (const auto& r : rows) t.rows.push_back({r.t, r.z_front, r.penetration, r.replica, r.run_key});
-  return t;
-}
-
-Table to_table(const std::vector<ProfileRow>& rows) {
-  Table t{{"t", "z", "q", "replica", "run_key"}, {}};
-  for (const auto& r : rows) t.rows.push_back({r.t, r.z, r.q, r.replica, r.run_key});
+  const std::vector<std::size_t>& plateau = plateau_observables();
+  for (std::size_t k = 1; k < plateau.size(); ++k) {
+    const std::string base(kObservables[plateau[k]].plateau);
+    t.columns.push_back(base);
+    t.columns.push_back(base + "_stderr");
+  }
+  for (const auto& r : rows) {
+    std::vector<Cell> row = {r.density_ratio, r.q_inf, r.q_inf_stderr, r.runs};
+    for (std::size_t k = 0; k + 1 < plateau.size(); ++k) {
+      row.emplace_back(k < r.mean.size() ? r.mean[k] : kNull);
+      row.emplace_back(k < r.standard_error.size() ? r.standard_error[k] : kNull);
+    }
+    t.rows.push_back(std::move(row));
+  }
   return t;
 }
 

@@ -32,12 +32,11 @@ struct Table {
 std::string format_rows(const Table& table, OutputFormat format);
 std::string format_rows(const Table& table, std::string_view format);
 
-// Column sets: fig2 "density_ratio,q_inf,q_inf_stderr,runs"; front "t,z_front,penetration,
-// replica,run_key"; profile "t,z,q,replica,run_key"; status "key,density_ratio,replica,status,
-// step,total_steps,time,duration,progress,particle_steps_per_s,q_inf,q_inf_stderr,error".
+// Column sets: fig2 "density_ratio,q_inf,q_inf_stderr,runs" then "<plateau>,<plateau>_stderr"
+// for each further plateau observable of the registry (q_excess_inf, ...); status
+// "key,density_ratio,replica,status,step,total_steps,time,duration,progress,
+// particle_steps_per_s,q_inf,q_inf_stderr,error". (front, profile, samples: Database returns tables.)
 Table to_table(const std::vector<Fig2Row>& rows);
-Table to_table(const std::vector<FrontRow>& rows);
-Table to_table(const std::vector<ProfileRow>& rows);
 Table to_table(const std::vector<StatusRow>& rows);
 
 template <class Row>

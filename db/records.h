@@ -5,6 +5,10 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <string_view>
+#include <vector>
+
+#include "analysis.h"
 
 namespace segwave::db {
 
@@ -49,16 +53,22 @@ struct RunRow {
 // Per-run results derived from the observation log at ingest (db/analysis.h).
 struct SummaryRow {
   std::string run_key;
-  double q_inf = kNull;                  // mean q_mean over the plateau window
-  double q_inf_stderr = kNull;           // sample sd / sqrt(n) (underestimates: samples correlate)
-  double q_inf_block_stderr = kNull;     // block-averaged standard error
+  // One per plateau observable of the registry (plateau_observables(), registry order): the
+  // plateau mean with its standard and block errors. [0] is q_inf (of q_mean).
+  std::vector<PlateauStats> plateau;
   double window_start = kNull;           // requested plateau window [s]; NaN end = open
   double window_end = kNull;
-  int64_t window_samples = 0;            // samples averaged
-  double front_arrival_time = kNull;     // first sample time the front reaches the end-cap slice [s]
+  int64_t window_samples = 0;            // samples averaged for q_inf
+  double front_arrival_time = kNull;     // first sample time the small-half wave reaches the low end slice [s]
+  double front_high_arrival_time = kNull;  // ... the large-half wave the high end slice [s]
   double penetration_max = kNull;        // furthest (most negative) penetration z over the run [m]
   int64_t samples = 0;                   // samples in the log
   double last_time = kNull;              // time of the last sample [s]
+
+  const PlateauStats& q_inf() const { return plateau.at(0); }
+  // The plateau statistics of the observable whose plateau name is `name` ("q_excess_inf");
+  // throws std::out_of_range for another name.
+  const PlateauStats& plateau_of(std::string_view name) const;
 };
 
 // Fig. 2: one row per density ratio, replicas of done runs averaged.
@@ -67,24 +77,9 @@ struct Fig2Row {
   double q_inf = kNull;          // mean of the runs' q_inf
   double q_inf_stderr = kNull;   // sd across runs / sqrt(runs) for >= 2 runs, else the run's own
   int64_t runs = 0;
-};
-
-// Wave front and penetration of one run at one sample (replicas listed, not averaged).
-struct FrontRow {
-  double t = 0.0;                // sample time [s]
-  double z_front = kNull;        // wave front [m], NaN when none
-  double penetration = kNull;    // penetration of large particles [m]
-  int64_t replica = 0;
-  std::string run_key;
-};
-
-// q of one slice of one run at one sample (replicas listed, not averaged).
-struct ProfileRow {
-  double t = 0.0;   // sample time [s]
-  double z = 0.0;   // slice centre [m]
-  double q = kNull;
-  int64_t replica = 0;
-  std::string run_key;
+  // The other plateau observables (plateau_observables() after q_mean), averaged the same way
+  // over the runs where they are not NULL; empty = all NULL.
+  std::vector<double> mean, standard_error;
 };
 
 // `study status`: a run with its progress and q_inf where known.

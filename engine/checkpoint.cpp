@@ -18,6 +18,7 @@
 #include <utility>
 
 #include "hash.h"
+#include "observations.h"
 #include "params.h"
 #include "version.h"
 
@@ -64,7 +65,23 @@ struct Header {
   std::string params_text;
   int64_t element_step[5] = {};  // H5MD step/time next to each /particles/all/*/value
   double element_time[5] = {};
-  std::size_t q_rows = 0, q_cols = 0;
+  // Per observable of the registry: its dataset, its unit (nullptr = none), and for a per-slice
+  // one the shape of its matrix (samples x slices; as read, to be checked).
+  std::string observable_path[kObservableCount];
+  const char* observable_unit[kObservableCount] = {};
+  std::size_t matrix_rows[kObservableCount] = {}, matrix_cols[kObservableCount] = {};
+  Header() {
+    for (std::size_t i = 0; i < kObservableCount; ++i) {
+      observable_path[i] = "/observables/" + std::string(kObservables[i].name);
+      observable_unit_text[i] = std::string(kObservables[i].unit);
+      observable_unit[i] = observable_unit_text[i].empty() ? nullptr : observable_unit_text[i].c_str();
+    }
+  }
+  Header(const Header&) = delete;
+  Header& operator=(const Header&) = delete;
+
+ private:
+  std::string observable_unit_text[kObservableCount];
 };
 
 // The one list of what a checkpoint holds, in checksum order (docs/file-formats.md).
@@ -102,19 +119,18 @@ void visit_layout(V& v, S& s, H& h) {
   v.vectors("/segwave/particles/wall_spring_cap_high", s.wall_spring[kCapHigh], "m");
   v.vectors("/segwave/particles/reference_position", s.reference_position, "m");
 
+  // The observation log: step, time, every per-sample observable of the registry in registry
+  // order, the slice centres, every per-slice observable (engine/observable_registry.h).
   auto& o = s.observations;
   v.column("/observables/step", o.step, nullptr);
   v.column("/observables/time", o.time, "s");
-  v.column("/observables/kinetic_energy", o.kinetic_energy, "J");
-  v.column("/observables/max_overlap", o.max_overlap, nullptr);
-  v.column("/observables/contacts_per_particle", o.contacts_per_particle, nullptr);
-  v.column("/observables/wall_contacts_per_particle", o.wall_contacts_per_particle, nullptr);
-  v.column("/observables/angle_of_repose", o.angle_of_repose, "degree");
-  v.column("/observables/q_mean", o.q_mean, nullptr);
-  v.column("/observables/front", o.front, "m");
-  v.column("/observables/penetration", o.penetration, "m");
+  for (std::size_t i = 0; i < kObservableCount; ++i)
+    if (kObservables[i].shape == ObservableShape::per_sample)
+      v.column(h.observable_path[i].c_str(), o.columns[i], h.observable_unit[i]);
   v.column("/observables/slice_z", o.slice_z, "m");
-  v.matrix("/observables/q", o.q, h.q_rows, h.q_cols, nullptr);
+  for (std::size_t i = 0; i < kObservableCount; ++i)
+    if (kObservables[i].shape == ObservableShape::per_slice)
+      v.matrix(h.observable_path[i].c_str(), o.columns[i], h.matrix_rows[i], h.matrix_cols[i], h.observable_unit[i]);
 }
 
 // Counts the items of the layout (for the test-only abort hook).
@@ -145,15 +161,11 @@ std::string inconsistency(const SimulationState& s) {
     return "force, torque or reference_position has neither 0 nor " + std::to_string(n) + " entries";
   for (const auto& w : s.wall_spring)
     if (!exact_or_empty(w)) return "a wall_spring array has neither 0 nor " + std::to_string(n) + " entries";
-  const ObservationLog& o = s.observations;
-  const std::size_t m = o.samples();
-  for (std::size_t len : {o.step.size(), o.kinetic_energy.size(), o.max_overlap.size(), o.contacts_per_particle.size(),
-                          o.wall_contacts_per_particle.size(), o.angle_of_repose.size(), o.q_mean.size(),
-                          o.front.size(), o.penetration.size()})
-    if (len != m) return "observation columns differ in length (time has " + std::to_string(m) + " samples)";
-  if (o.q.size() != m * o.slices())
-    return "observations: q has " + std::to_string(o.q.size()) + " entries, not samples x slices = " +
-           std::to_string(m) + " x " + std::to_string(o.slices());
+  try {
+    check_log(s.observations);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
   return {};
 }
 
@@ -541,8 +553,10 @@ void write_checkpoint(const fs::path& path, const SimulationState& state) {
   h.build_flags = engine_build_flags();
   std::fill(std::begin(h.element_step), std::end(h.element_step), state.step);
   std::fill(std::begin(h.element_time), std::end(h.element_time), state.time);
-  h.q_rows = state.observations.samples();
-  h.q_cols = state.observations.slices();
+  for (std::size_t i = 0; i < kObservableCount; ++i) {
+    h.matrix_rows[i] = state.observations.samples();
+    h.matrix_cols[i] = state.observations.slices();
+  }
 
   Counter counter;
   visit_layout(counter, state, h);
@@ -622,8 +636,10 @@ SimulationState read_checkpoint(const fs::path& path, const std::optional<std::s
 
   const std::string problem = inconsistency(s);
   if (!problem.empty()) r.fail(problem);
-  if (h.q_rows != s.observations.samples() || h.q_cols != s.observations.slices())
-    r.fail("/observables/q is not samples x slices");
+  for (std::size_t i = 0; i < kObservableCount; ++i)
+    if (kObservables[i].shape == ObservableShape::per_slice &&
+        (h.matrix_rows[i] != s.observations.samples() || h.matrix_cols[i] != s.observations.slices()))
+      r.fail(h.observable_path[i] + " is not samples x slices");
   for (int e = 0; e < 5; ++e)
     if (h.element_step[e] != s.step || std::memcmp(&h.element_time[e], &s.time, sizeof s.time) != 0)
       r.fail("the step or time of a /particles/all element differs from /segwave/step, /segwave/time");

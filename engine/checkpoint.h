@@ -14,7 +14,7 @@
 
 namespace segwave {
 
-inline constexpr int kCheckpointFormatVersion = 1;
+inline constexpr int kCheckpointFormatVersion = 2;  // 2: the observable registry's /observables
 
 // A file that is not a readable, intact segwave checkpoint: missing, truncated, not HDF5,
 // a checksum mismatch, a missing dataset. The message names the file and what is wrong.

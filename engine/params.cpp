@@ -62,8 +62,11 @@ void visit_params(P& p, Visit&& visit) {
   visit("observe.segregation.slice_width", p.observe.segregation.slice_width);
   visit("observe.segregation.rings", p.observe.segregation.rings);
   visit("observe.segregation.min_species_count", p.observe.segregation.min_species_count);
+  visit("observe.segregation.shuffles", p.observe.segregation.shuffles);
   visit("observe.front.threshold", p.observe.front.threshold);
   visit("observe.front.penetration_fraction", p.observe.front.penetration_fraction);
+  visit("observe.front.margin", p.observe.front.margin);
+  visit("observe.front.min_excess", p.observe.front.min_excess);
 }
 
 std::string to_text(double v) { return num(v); }

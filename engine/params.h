@@ -73,11 +73,14 @@ struct SegregationParams {
   double slice_width = 0.005;   // axial slice width [m]
   int rings = 6;                // concentric rings of equal width R / rings
   int min_species_count = 10;   // a slice with fewer particles of either species reads q = 0
+  int shuffles = 32;            // random relabellings per slice for the noise floor q_floor
 };
 
 struct FrontParams {
-  double threshold = 0.1;              // q above which a slice belongs to the wave
+  double threshold = 0.1;              // q_v1 above which a slice belongs to the schema-1 front (front_v1)
   double penetration_fraction = 0.05;  // large share of particle volume that counts as penetrated
+  double margin = 3.0;                 // a wave slice's q exceeds q_floor by this many floor spreads ...
+  double min_excess = 0.1;             // ... and its q_excess reaches this
 };
 
 struct ObservationSettings {

@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "contact_law.h"
+#include "observables.h"
 #include "pair_kernel.h"
 
 namespace segwave {
@@ -103,6 +104,7 @@ void validate(const SimulationParams& p) {
           "must be in (0, 1)");
   require(o.front.penetration_fraction > 0.0 && o.front.penetration_fraction < 1.0,
           "observe.front.penetration_fraction", o.front.penetration_fraction, "must be in (0, 1)");
+  validate_observe(o);
 }
 
 DerivedConstants derive_constants(const SimulationParams& p, const bool present[kNumSpecies]) {

@@ -1,6 +1,8 @@
 #include "state.h"
 
 #include <cstdio>
+#include <string_view>
+#include <vector>
 
 #include "hash.h"
 
@@ -35,12 +37,28 @@ uint64_t state_hash(const SimulationState& s) {
   h = mix_value(h, s.time);
   h = mix_value(h, s.drum_angle);
   h = mix_value(h, s.rng_state);
+  // The observation log: first the columns of schema 1 in their order then, only when the log
+  // holds samples, the later ones in registry order. A state without samples (a benchmark, a
+  // settled bed) so hashes as it did before the registry: reference hashes stay valid.
   const ObservationLog& o = s.observations;
+  constexpr std::string_view kSchema1[] = {"kinetic_energy", "max_overlap", "contacts_per_particle",
+                                           "wall_contacts_per_particle", "angle_of_repose", "q_mean", "front",
+                                           "penetration"};
+  std::vector<bool> mixed(kObservableCount, false);
   h = mix(h, o.step);
-  for (const auto* column : {&o.time, &o.kinetic_energy, &o.max_overlap, &o.contacts_per_particle,
-                             &o.wall_contacts_per_particle, &o.angle_of_repose, &o.q_mean, &o.front, &o.penetration,
-                             &o.slice_z, &o.q})
-    h = mix(h, *column);
+  h = mix(h, o.time);
+  for (const std::string_view name : kSchema1) {
+    const std::size_t i = find_observable(name);
+    h = mix(h, o.columns[i]);
+    mixed[i] = true;
+  }
+  h = mix(h, o.slice_z);
+  const std::size_t q = find_observable("q");
+  h = mix(h, o.columns[q]);
+  mixed[q] = true;
+  if (o.samples() > 0)
+    for (std::size_t i = 0; i < kObservableCount; ++i)
+      if (!mixed[i]) h = mix(h, o.columns[i]);
   return h;
 }
 

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "observable_registry.h"
 #include "params.h"
 
 namespace segwave {
@@ -21,25 +22,24 @@ using Vec3 = Eigen::Vector3d;
 // Wall surfaces that carry a tangential-spring history per particle.
 enum WallSurface : int { kMantle = 0, kCapLow = 1, kCapHigh = 2, kNumWallSurfaces = 3 };
 
-// The observations a run records as it goes (engine/observations.h): columns of equal
-// length, one entry per sample, in time order. Part of the state, so a checkpoint carries
-// them and a resumed run continues the same record.
+// The observations a run records as it goes (engine/observations.h): one column per entry of
+// the observable registry (engine/observable_registry.h), one entry (per-sample) or one row of
+// slices (per-slice, row-major) per sample, in time order. Part of the state, so a checkpoint
+// carries them and a resumed run continues the same record.
 struct ObservationLog {
   std::vector<int64_t> step;
-  std::vector<double> time;                        // [s]
-  std::vector<double> kinetic_energy;              // mean per particle, translation + rotation [J]
-  std::vector<double> max_overlap;                 // largest overlap / smaller diameter, last step
-  std::vector<double> contacts_per_particle;       // particle-particle, each counted for both
-  std::vector<double> wall_contacts_per_particle;
-  std::vector<double> angle_of_repose;             // [degrees], NaN when undefined
-  std::vector<double> q_mean;                      // q averaged over all slices
-  std::vector<double> front;                       // wave front z_f [m], NaN when none
-  std::vector<double> penetration;                 // furthest z < 0 reached by large particles [m]
-  std::vector<double> slice_z;                     // slice centres [m], fixed for the run
-  std::vector<double> q;                           // samples x slices, row-major
+  std::vector<double> time;      // [s]
+  std::vector<double> slice_z;   // slice centres [m], fixed for the run (empty until the first sample)
+  std::vector<std::vector<double>> columns = std::vector<std::vector<double>>(kObservableCount);
 
+  std::vector<double>& operator[](ObservableId id) { return columns[id.index]; }
+  const std::vector<double>& operator[](ObservableId id) const { return columns[id.index]; }
   std::size_t samples() const { return time.size(); }
   std::size_t slices() const { return slice_z.size(); }
+  // The length column `index` must have: samples, or samples x slices.
+  std::size_t expected_size(std::size_t index) const {
+    return kObservables[index].shape == ObservableShape::per_slice ? samples() * slices() : samples();
+  }
 };
 
 struct SimulationState {

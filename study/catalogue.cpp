@@ -118,7 +118,7 @@ RunView Catalogue::view(std::size_t k) const {
   v.progress = r->total_steps > 0 ? static_cast<double>(r->step) / static_cast<double>(r->total_steps) : 0.0;
   v.time = r->time;
   v.error = r->error;
-  if (const auto s = db_->summary(sweep_.runs[k].key)) v.q_inf = s->q_inf;
+  if (const auto s = db_->summary(sweep_.runs[k].key)) v.q_inf = s->q_inf().mean;
   return v;
 }
 
@@ -135,6 +135,7 @@ std::string Catalogue::query(const std::string& what, double ratio, const std::s
     throw std::invalid_argument("--ratio = " + db::format_number(ratio) + ": not a density ratio of this sweep (" +
                                 ratios + ")");
   if (what == "front") return db::format_rows(db_->query_front(ratio, keys), format);
+  if (what == "samples") return db::format_rows(db_->query_samples(ratio, keys), format);
   return db::format_rows(db_->query_profile(ratio, keys), format);
 }
 

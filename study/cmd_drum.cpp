@@ -76,9 +76,9 @@ int cmd_drum(const std::vector<std::string>& args) {
     record_sample(sim);
     const ObservationLog& log = s.observations;
     const std::size_t k = log.samples() - 1;
-    std::printf("%8.3f %11.4g %9.3g %8.3f %7.2f %7.3f %9.4f %9.3g %8s %8s\n", s.time, log.kinetic_energy[k],
-                log.max_overlap[k], log.contacts_per_particle[k], log.angle_of_repose[k], log.q_mean[k],
-                log.front[k], rate * n, format_duration(elapsed).c_str(),
+    std::printf("%8.3f %11.4g %9.3g %8.3f %7.2f %7.3f %9.4f %9.3g %8s %8s\n", s.time, log[obs("kinetic_energy")][k],
+                log[obs("max_overlap")][k], log[obs("contacts_per_particle")][k], log[obs("angle_of_repose")][k],
+                log[obs("q_mean")][k], log[obs("front")][k], rate * n, format_duration(elapsed).c_str(),
                 format_duration(static_cast<double>(total_steps - s.step) / rate).c_str());
     std::fflush(stdout);
   }
@@ -87,7 +87,7 @@ int cmd_drum(const std::vector<std::string>& args) {
   const std::size_t last = log.samples() - 1;
   std::printf("\nq(t = %.3f s, z):\n%10s %8s\n", log.time[last], "z [mm]", "q");
   for (std::size_t k = 0; k < log.slices(); ++k)
-    std::printf("%10.1f %8.3f\n", 1e3 * log.slice_z[k], log.q[last * log.slices() + k]);
+    std::printf("%10.1f %8.3f\n", 1e3 * log.slice_z[k], log[obs("q")][last * log.slices() + k]);
   return 0;
 }
 

@@ -61,15 +61,15 @@ int cmd_query(const std::vector<std::string>& args) {
   double ratio = 0;
   po::options_description desc("query options");
   desc.add_options()
-      ("what", po::value(&what)->required(), "fig2 | front | profile (positional)")
+      ("what", po::value(&what)->required(), "fig2 | front | profile | samples (positional)")
       ("sweep", po::value(&sweep)->required(), "sweep file (positional)")
-      ("ratio", po::value(&ratio), "density ratio (front, profile)")
+      ("ratio", po::value(&ratio), "density ratio (front, profile, samples)")
       ("format", po::value(&format)->default_value(format), "table | csv | json");
   po::variables_map vm;
   const auto pos = positional("what", "sweep");
   if (!parse_options("query", args, desc, vm, &pos)) return 0;
-  if (what != "fig2" && what != "front" && what != "profile")
-    throw UsageError("query \"" + what + "\": allowed: fig2, front, profile");
+  if (what != "fig2" && what != "front" && what != "profile" && what != "samples")
+    throw UsageError("query \"" + what + "\": allowed: fig2, front, profile, samples");
   if (format != "table" && format != "csv" && format != "json")
     throw UsageError("--format = \"" + format + "\": allowed: table, csv, json");
   if (what != "fig2" && !vm.count("ratio")) throw UsageError("query " + what + " needs --ratio R");

@@ -25,7 +25,7 @@ const char* kUsage =
     "  bench    time the paper scene and print particle-steps per second\n"
     "  run      run a sweep (study run SWEEP [--jobs N] [--threads T]); the same command resumes it\n"
     "  status   runs of a sweep: done / running / pending / failed, progress, q_inf\n"
-    "  query    fig2 | front | profile SWEEP [--ratio R] [--format table|csv|json]\n"
+    "  query    fig2 | front | profile | samples SWEEP [--ratio R] [--format table|csv|json]\n"
     "  reindex  rebuild the sweep's results database from its run directories\n"
     "  worker   run or resume one run directory (checkpointed; SIGINT/SIGTERM checkpoint and exit)\n"
     "\n"

@@ -99,16 +99,10 @@ inline void expect_identical(const SimulationState& a, const SimulationState& b)
   const ObservationLog &x = a.observations, &y = b.observations;
   EXPECT_TRUE(same_bits(x.step, y.step)) << "observations.step differs";
   EXPECT_TRUE(same_bits(x.time, y.time)) << "observations.time differs";
-  EXPECT_TRUE(same_bits(x.kinetic_energy, y.kinetic_energy)) << "observations.kinetic_energy differs";
-  EXPECT_TRUE(same_bits(x.max_overlap, y.max_overlap)) << "observations.max_overlap differs";
-  EXPECT_TRUE(same_bits(x.contacts_per_particle, y.contacts_per_particle));
-  EXPECT_TRUE(same_bits(x.wall_contacts_per_particle, y.wall_contacts_per_particle));
-  EXPECT_TRUE(same_bits(x.angle_of_repose, y.angle_of_repose)) << "observations.angle_of_repose differs";
-  EXPECT_TRUE(same_bits(x.q_mean, y.q_mean)) << "observations.q_mean differs";
-  EXPECT_TRUE(same_bits(x.front, y.front)) << "observations.front differs";
-  EXPECT_TRUE(same_bits(x.penetration, y.penetration)) << "observations.penetration differs";
   EXPECT_TRUE(same_bits(x.slice_z, y.slice_z)) << "observations.slice_z differs";
-  EXPECT_TRUE(same_bits(x.q, y.q)) << "observations.q differs";
+  ASSERT_EQ(x.columns.size(), y.columns.size());
+  for (std::size_t i = 0; i < x.columns.size(); ++i)
+    EXPECT_TRUE(same_bits(x.columns[i], y.columns[i])) << "observations." << kObservables[i].name << " differs";
   EXPECT_EQ(hex64(state_hash(a)), hex64(state_hash(b)));
 }
 

@@ -36,9 +36,9 @@ TEST_F(Checkpoint, RoundTripPreservesEveryFieldBitForBit) {
   ASSERT_GT(s.observations.slices(), 0u);
   // Values that text or a careless conversion would lose: NaNs with payloads and both signs,
   // negative zero, the smallest subnormal, an all-ones RNG state.
-  s.observations.front[0] = std::bit_cast<double>(uint64_t{0x7ff8000000000123ULL});
-  s.observations.angle_of_repose[1] = std::bit_cast<double>(uint64_t{0xfff8000000000001ULL});
-  s.observations.q[2] = std::bit_cast<double>(uint64_t{0x7ff4000000000abcULL});  // signalling NaN
+  s.observations[obs("front")][0] = std::bit_cast<double>(uint64_t{0x7ff8000000000123ULL});
+  s.observations[obs("angle_of_repose")][1] = std::bit_cast<double>(uint64_t{0xfff8000000000001ULL});
+  s.observations[obs("q")][2] = std::bit_cast<double>(uint64_t{0x7ff4000000000abcULL});  // signalling NaN
   s.velocity[0].x() = -0.0;
   s.omega[1].y() = std::numeric_limits<double>::denorm_min();
   s.rng_state = ~uint64_t{0};
@@ -47,8 +47,8 @@ TEST_F(Checkpoint, RoundTripPreservesEveryFieldBitForBit) {
   write_checkpoint(file, s);
   const SimulationState r = read_checkpoint(file, params_hash(s.params));
   expect_identical(s, r);
-  EXPECT_EQ(std::bit_cast<uint64_t>(r.observations.front[0]), 0x7ff8000000000123ULL);
-  EXPECT_EQ(std::bit_cast<uint64_t>(r.observations.q[2]), 0x7ff4000000000abcULL);
+  EXPECT_EQ(std::bit_cast<uint64_t>(r.observations[obs("front")][0]), 0x7ff8000000000123ULL);
+  EXPECT_EQ(std::bit_cast<uint64_t>(r.observations[obs("q")][2]), 0x7ff4000000000abcULL);
 }
 
 TEST_F(Checkpoint, FreshlyPlacedStateWithNoForcesAndNoSamplesRoundTrips) {

@@ -1,7 +1,7 @@
 // Synthetic observation logs for the database tests and the plot smoke test: a drum of 14
 // slices of 5 mm, samples every 0.5 s, q(t, z) shaped like the paper's Fig. 3 (region A: q rises
 // everywhere, later further from z = 0; region B: a wave travelling into z < 0 and dissolving),
-// with deterministic pseudo-noise per replica. Front and penetration from engine/observables.
+// with deterministic pseudo-noise per replica. Fronts and penetration from engine/observables.
 #pragma once
 
 #include <algorithm>
@@ -12,6 +12,7 @@
 
 #include "hash.h"
 #include "observables.h"
+#include "observations.h"
 #include "records.h"
 #include "state.h"
 
@@ -26,7 +27,9 @@ inline double noise(uint64_t seed, uint64_t i, uint64_t k) {
   return static_cast<double>(x >> 11) / 4503599627370496.0 - 1.0;
 }
 
-// A log of `samples` samples for one run at this density ratio.
+// A log of `samples` samples for one run at this density ratio: every registered observable
+// filled (per-slice ones from the synthetic q, a floor of 0.03 +- 0.01 and c_large; per-sample
+// ones from the profile through engine/observables, or with plausible constants).
 inline ObservationLog synthetic_log(double ratio, uint64_t seed, int samples = 121, double interval = 0.5) {
   const double length = 0.070, width = 0.005;
   const int slices = 14;
@@ -36,11 +39,15 @@ inline ObservationLog synthetic_log(double ratio, uint64_t seed, int samples = 1
   // Replicas differ by a few hundredths in q_inf, as real ones do.
   const double q_inf = (region_a ? 0.6 * std::min(1.0, std::log(1.0 + ratio) / std::log(3.0)) : 0.05) +
                        0.03 * noise(seed, 1000, 1000);
+  const auto put = [&log](ObservableId id, double v) { log[id].push_back(v); };
   for (int i = 0; i < samples; ++i) {
     const double t = i * interval;
     SegregationProfile profile;
     profile.z = log.slice_z;
-    double sum = 0.0;
+    for (int k = 0; k < slices; ++k) {
+      profile.lo.push_back(log.slice_z[k] - width / 2);
+      profile.hi.push_back(log.slice_z[k] + width / 2);
+    }
     for (int k = 0; k < slices; ++k) {
       const double z = log.slice_z[k];
       double q;
@@ -51,28 +58,62 @@ inline ObservationLog synthetic_log(double ratio, uint64_t seed, int samples = 1
         const double centre = -0.0008 * t;  // wave moves into z < 0 at 0.8 mm/s, reaching the cap at ~40 s
         const double fade = t < 40.0 ? 1.0 : std::exp(-(t - 40.0) / 5.0);
         const double wave = z < 0 && t > 0 ? 0.45 * std::exp(-std::pow((z - centre) / 0.006, 2)) * fade : 0.0;
-        const double behind = z < 0 && z > centre && t > 0 ? 0.1 : 0.0;
+        const double behind = z < 0 && z > centre && t > 0 ? 0.2 : 0.0;
         q = t > 0 ? std::max(wave, behind * fade) + (t > 5 ? q_inf : 0.0) : 0.0;
       }
       if (t > 0) q = std::clamp(q + 0.02 * noise(seed, static_cast<uint64_t>(i), static_cast<uint64_t>(k)), 0.0, 1.0);
-      profile.q.push_back(q);
-      profile.two_species.push_back(q > 0 ? 1 : 0);
+      const bool two = q > 0;
+      const double floor = two ? 0.03 : 0.0, spread = two ? 0.01 : 0.0;
+      const double excess = two ? std::max(0.0, (q - floor) / (1.0 - floor)) : 0.0;
       const double reach = region_a ? -0.0005 * t : -0.0008 * t - 0.004;
-      profile.large_volume_fraction.push_back(z > 0 || (t > 0 && z >= reach) ? 0.5 : 0.0);
-      log.q.push_back(q);
-      sum += q;
+      const double c_large = z > 0 || (t > 0 && z >= reach) ? 0.5 : 0.0;
+      profile.q.push_back(q);
+      profile.q_v1.push_back(q);
+      profile.q_floor.push_back(floor);
+      profile.q_floor_sd.push_back(spread);
+      profile.q_excess.push_back(excess);
+      profile.two_species.push_back(two ? 1 : 0);
+      profile.large_volume_fraction.push_back(c_large);
+      log[obs("q")].push_back(q);
+      log[obs("q_floor")].push_back(floor);
+      log[obs("q_floor_sd")].push_back(spread);
+      log[obs("q_excess")].push_back(excess);
+      log[obs("c_large")].push_back(c_large);
+      log[obs("mixing_index")].push_back(two ? q : std::nan(""));
+      log[obs("n_small")].push_back(c_large < 0.5 ? 900 : 450);
+      log[obs("n_large")].push_back(c_large > 0 ? 130 : 0);
     }
+    double sum = 0.0, floor_sum = 0.0, excess_sum = 0.0;
+    for (int k = 0; k < slices; ++k) sum += profile.q[k], floor_sum += profile.q_floor[k], excess_sum += profile.q_excess[k];
     log.step.push_back(static_cast<int64_t>(i) * 5000);
     log.time.push_back(t);
-    log.kinetic_energy.push_back(1e-7 * (1.0 + 0.1 * noise(seed, i, 99)));
-    log.max_overlap.push_back(0.004);
-    log.contacts_per_particle.push_back(4.5);
-    log.wall_contacts_per_particle.push_back(0.3);
-    log.angle_of_repose.push_back(i == 0 ? std::nan("") : 28.0 + 0.5 * noise(seed, i, 98));
-    log.q_mean.push_back(sum / slices);
-    log.front.push_back(wave_front(profile, FrontParams{}));
-    log.penetration.push_back(penetration_depth(profile, FrontParams{}));
+    const SegregationWave low = segregation_wave(profile, FrontParams{}, HalfDrum::small_half);
+    const SegregationWave high = segregation_wave(profile, FrontParams{}, HalfDrum::large_half);
+    put(obs("kinetic_energy"), 1e-7 * (1.0 + 0.1 * noise(seed, i, 99)));
+    put(obs("max_overlap"), 0.004);
+    put(obs("contacts_per_particle"), 4.5);
+    put(obs("wall_contacts_per_particle"), 0.3);
+    put(obs("angle_of_repose"), i == 0 ? std::nan("") : 28.0 + 0.5 * noise(seed, i, 98));
+    put(obs("q_mean"), sum / slices);
+    put(obs("front"), low.edge);
+    put(obs("penetration"), penetration_depth(profile, FrontParams{}));
+    put(obs("q_excess_mean"), excess_sum / slices);
+    put(obs("q_floor_mean"), floor_sum / slices);
+    put(obs("front_peak_z"), low.peak_z);
+    put(obs("front_peak"), low.peak);
+    put(obs("front_high"), high.edge);
+    put(obs("front_high_peak_z"), high.peak_z);
+    put(obs("front_high_peak"), high.peak);
+    put(obs("mixing_index_slices"), 0.8 * sum / slices);
+    put(obs("mixing_index_drum"), 1.0 - t / (t + 10.0));
+    put(obs("bed_height"), i == 0 ? 0.0003 : 0.0001 * noise(seed, i, 97));
+    put(obs("interface_width"), 0.0005 + 0.001 * t);
+    put(obs("flowing_layer_thickness"), i == 0 ? std::nan("") : 0.008 + 0.0005 * noise(seed, i, 96));
+    put(obs("surface_speed"), i == 0 ? std::nan("") : 0.12 + 0.01 * noise(seed, i, 95));
+    put(obs("q_mean_v1"), 0.95 * sum / slices);
+    put(obs("front_v1"), wave_front_v1(profile, FrontParams{}));
   }
+  check_log(log);  // every column filled
   return log;
 }
 

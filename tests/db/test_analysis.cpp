@@ -12,20 +12,18 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Samples at t = 0..5 s with the given q_mean (other columns filled to match).
+// Samples at the given times with the given q_mean; every other per-sample observable 0, the
+// fronts NaN; no slices.
 ObservationLog log_of(const std::vector<double>& times, const std::vector<double>& q_mean) {
   ObservationLog log;
   for (std::size_t i = 0; i < times.size(); ++i) {
     log.step.push_back(static_cast<int64_t>(i) * 100);
     log.time.push_back(times[i]);
-    log.kinetic_energy.push_back(0);
-    log.max_overlap.push_back(0);
-    log.contacts_per_particle.push_back(0);
-    log.wall_contacts_per_particle.push_back(0);
-    log.angle_of_repose.push_back(kNaN);
-    log.q_mean.push_back(q_mean[i]);
-    log.front.push_back(kNaN);
-    log.penetration.push_back(0);
+    for (std::size_t c = 0; c < kObservableCount; ++c)
+      if (kObservables[c].shape == ObservableShape::per_sample) log.columns[c].push_back(0.0);
+    log[obs("q_mean")].back() = q_mean[i];
+    log[obs("front")].back() = kNaN;
+    log[obs("front_high")].back() = kNaN;
   }
   return log;
 }
@@ -99,34 +97,60 @@ TEST(PlateauAverage, RejectsAReversedOrNaNWindow) {
   EXPECT_THROW(plateau_average(log, kNaN, 1.0), std::invalid_argument);
 }
 
-TEST(FrontArrivalTime, IsTheFirstSampleWhoseFrontReachesTheEndCapSlice) {
+TEST(FrontArrivalTime, IsTheFirstSampleWhoseFrontLiesInTheEndSlice) {
+  // Slices of 0.25 centred at -0.375, -0.125, 0.125, 0.375 (exact in binary): the low end slice
+  // is [-0.5, -0.25). A wave whose run includes it has its leading edge below -0.25
+  // (docs/observables.md).
   auto log = log_of({0, 1, 2, 3, 4}, {0, 0, 0, 0, 0});
-  log.slice_z = {-0.015, -0.005, 0.005, 0.015};
-  log.front = {kNaN, -0.004, -0.012, -0.015, -0.015};
+  log.slice_z = {-0.375, -0.125, 0.125, 0.375};
+  log[obs("front")] = {kNaN, -0.1, -0.25, -0.2501, -0.5};
   EXPECT_DOUBLE_EQ(front_arrival_time(log), 3.0);
 }
 
 TEST(FrontArrivalTime, IsNaNWhenTheFrontNeverArrives) {
   auto log = log_of({0, 1, 2}, {0, 0, 0});
-  log.slice_z = {-0.015, -0.005, 0.005, 0.015};
-  log.front = {kNaN, -0.004, -0.0149};
+  log.slice_z = {-0.375, -0.125, 0.125, 0.375};
+  log[obs("front")] = {kNaN, -0.1, -0.25};  // on the boundary: still in the second slice
   EXPECT_TRUE(std::isnan(front_arrival_time(log)));
   log.slice_z.clear();
   EXPECT_TRUE(std::isnan(front_arrival_time(log)));
 }
 
+TEST(FrontArrivalTime, TheLargeHalfWaveArrivesAtTheHighCap) {
+  // The last slice may be narrower: slices [-0.5, -0.25), [-0.25, 0), [0, 0.25), [0.25, 0.375].
+  auto log = log_of({0, 1, 2, 3}, {0, 0, 0, 0});
+  log.slice_z = {-0.375, -0.125, 0.125, 0.3125};
+  log[obs("front_high")] = {kNaN, 0.2, 0.25, 0.2501};
+  EXPECT_DOUBLE_EQ(front_high_arrival_time(log), 3.0);
+  EXPECT_TRUE(std::isnan(front_arrival_time(log)));
+}
+
 TEST(PenetrationMax, IsTheMostNegativePenetration) {
   auto log = log_of({0, 1, 2, 3}, {0, 0, 0, 0});
-  log.penetration = {0.0, -0.005, -0.015, -0.01};
+  log[obs("penetration")] = {0.0, -0.005, -0.015, -0.01};
   EXPECT_DOUBLE_EQ(penetration_max(log), -0.015);
-  log.penetration = {kNaN, 0.0, 0.0, 0.0};
+  log[obs("penetration")] = {kNaN, 0.0, 0.0, 0.0};
   EXPECT_DOUBLE_EQ(penetration_max(log), 0.0);
   EXPECT_TRUE(std::isnan(penetration_max(ObservationLog{})));
 }
 
+TEST(PlateauAverages, OneEntryPerPlateauObservableOfTheRegistryWithQInfFirst) {
+  const std::vector<std::size_t>& list = plateau_observables();
+  ASSERT_GE(list.size(), 4u);
+  EXPECT_EQ(kObservables[list[0]].name, "q_mean");
+  EXPECT_EQ(kObservables[list[0]].plateau, "q_inf");
+  auto log = log_of({0, 1, 2, 3}, {0.1, 0.2, 0.3, 0.4});
+  log[obs("q_excess_mean")] = {1.0, 2.0, 3.0, 5.0};
+  const std::vector<PlateauStats> all = plateau_averages(log, PlateauWindow{2.0, 3.0});
+  ASSERT_EQ(all.size(), list.size());
+  EXPECT_DOUBLE_EQ(all[0].mean, 0.35);
+  for (std::size_t k = 0; k < list.size(); ++k)
+    if (kObservables[list[k]].name == "q_excess_mean") EXPECT_DOUBLE_EQ(all[k].mean, 4.0);
+}
+
 TEST(CheckLog, NamesTheColumnOfTheWrongLength) {
   auto log = log_of({0, 1}, {0, 0});
-  log.front.pop_back();
+  log[obs("front")].pop_back();
   try {
     check_log(log);
     FAIL() << "no exception";
@@ -135,7 +159,7 @@ TEST(CheckLog, NamesTheColumnOfTheWrongLength) {
   }
   auto profile = log_of({0, 1}, {0, 0});
   profile.slice_z = {0.0, 1.0};
-  profile.q = {0, 0, 0};
+  profile[obs("q")] = {0, 0, 0};
   EXPECT_THROW(check_log(profile), std::invalid_argument);
 }
 

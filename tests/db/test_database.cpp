@@ -3,7 +3,9 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -59,11 +61,14 @@ std::string dump(const Database& db) {
   for (const RunRow& r : db.runs()) {
     out += r.key + r.axes_json + r.params_text + run_status_name(r.status) + r.error + r.updated_at + r.host +
            format_number(r.time) + format_number(r.wall_seconds) + "\n";
-    if (const auto s = db.summary(r.key))
-      out += format_number(s->q_inf) + format_number(s->q_inf_stderr) + format_number(s->q_inf_block_stderr) +
-             format_number(s->window_start) + format_number(s->window_end) + std::to_string(s->window_samples) +
-             format_number(s->front_arrival_time) + format_number(s->penetration_max) + std::to_string(s->samples) +
-             format_number(s->last_time) + "\n";
+    if (const auto s = db.summary(r.key)) {
+      for (const PlateauStats& p : s->plateau)
+        out += format_number(p.mean) + format_number(p.standard_error) + format_number(p.block_standard_error);
+      out += format_number(s->window_start) + format_number(s->window_end) + std::to_string(s->window_samples) +
+             format_number(s->front_arrival_time) + format_number(s->front_high_arrival_time) +
+             format_number(s->penetration_max) + std::to_string(s->samples) + format_number(s->last_time) + "\n";
+    }
+    for (const double r : db.density_ratios()) out += format_rows(db.query_samples(r), "csv");
   }
   return out;
 }
@@ -93,7 +98,7 @@ void ingest(Database& db, double ratio, int64_t replica, int samples = 121) {
 TEST(DatabaseSchema, NewDatabaseHasTheCurrentSchemaVersion) {
   Database db(":memory:");
   EXPECT_EQ(db.schema_version(), Database::kSchemaVersion);
-  EXPECT_EQ(db.schema_version(), 1);
+  EXPECT_EQ(db.schema_version(), 2);
   EXPECT_TRUE(db.runs().empty());
   EXPECT_FALSE(db.study().has_value());
   EXPECT_TRUE(db.query_fig2().empty());
@@ -112,7 +117,7 @@ TEST_F(DatabaseFile, FileCarriesUserVersionAndApplicationIdAndUsesWal) {
   const std::string bytes = read_bytes(file);
   ASSERT_GE(bytes.size(), 100u);
   EXPECT_EQ(bytes.substr(0, 16), std::string("SQLite format 3\0", 16));
-  EXPECT_EQ(header_field(bytes, 60), 1u);            // user_version
+  EXPECT_EQ(header_field(bytes, 60), 2u);            // user_version
   EXPECT_EQ(header_field(bytes, 68), 0x53475756u);   // application_id "SGWV"
   EXPECT_EQ(bytes[18], 2);                           // file format 2 = WAL
   Database again(file);
@@ -135,7 +140,7 @@ TEST_F(DatabaseFile, NewerSchemaIsRefusedAndTheFileIsLeftUntouched) {
       FAIL() << "a schema version 7 database was opened";
     } catch (const DatabaseError& e) {
       const std::string msg = e.what();
-      EXPECT_NE(msg.find("results.sqlite has schema version 7; this segwave understands up to 1: upgrade segwave"),
+      EXPECT_NE(msg.find("results.sqlite has schema version 7; this segwave understands up to 2: upgrade segwave"),
                 std::string::npos)
           << msg;
     }
@@ -215,10 +220,10 @@ TEST(DatabaseIngest, ReingestingAShorterLogLeavesNoStaleRows) {
   db.ingest_run(run, test::synthetic_log(2.0, 1, 121), kWindow);
   db.ingest_run(run, test::synthetic_log(2.0, 1, 11), kWindow);
   EXPECT_EQ(db.observations("run").samples(), 11u);
-  EXPECT_EQ(db.query_profile(2.0).size(), 11u * 14u);
+  EXPECT_EQ(db.query_profile(2.0).rows.size(), 11u * 14u);
   EXPECT_EQ(db.summary("run")->samples, 11);
   EXPECT_EQ(db.summary("run")->window_samples, 0);
-  EXPECT_TRUE(std::isnan(db.summary("run")->q_inf));
+  EXPECT_TRUE(std::isnan(db.summary("run")->q_inf().mean));
 }
 
 TEST(DatabaseIngest, StoredLogReadsBackBitForBit) {
@@ -228,30 +233,34 @@ TEST(DatabaseIngest, StoredLogReadsBackBitForBit) {
   const ObservationLog back = db.observations("run");
   EXPECT_EQ(back.step, log.step);
   EXPECT_EQ(back.time, log.time);
-  EXPECT_EQ(back.q_mean, log.q_mean);
-  EXPECT_EQ(back.q, log.q);
   EXPECT_EQ(back.slice_z, log.slice_z);
-  EXPECT_EQ(back.kinetic_energy, log.kinetic_energy);
+  for (std::size_t i = 0; i < kObservableCount; ++i) {  // NaN reads back as NaN, so compare bits
+    ASSERT_EQ(back.columns[i].size(), log.columns[i].size()) << kObservables[i].name;
+    EXPECT_EQ(std::memcmp(back.columns[i].data(), log.columns[i].data(), log.columns[i].size() * sizeof(double)), 0)
+        << kObservables[i].name;
+  }
 }
 
 TEST(DatabaseIngest, NaNObservablesAreStoredAsNullAndReadBackAsNaN) {
   Database db(":memory:");
   ObservationLog log = test::synthetic_log(2.0, 1, 3);
-  log.front = {kNaN, -0.01, kNaN};
-  log.angle_of_repose = {kNaN, 28.0, std::numeric_limits<double>::infinity()};
-  log.q[1] = kNaN;
+  log[obs("front")] = {kNaN, -0.01, kNaN};
+  log[obs("angle_of_repose")] = {kNaN, 28.0, std::numeric_limits<double>::infinity()};
+  log[obs("q")][1] = kNaN;
   db.ingest_run(test::synthetic_run(2.0, 0, "run"), log, PlateauWindow{0.0, 1.0});
   const ObservationLog back = db.observations("run");
-  EXPECT_TRUE(std::isnan(back.front[0]));
-  EXPECT_EQ(back.front[1], -0.01);
-  EXPECT_TRUE(std::isnan(back.front[2]));
-  EXPECT_TRUE(std::isnan(back.angle_of_repose[0]));
-  EXPECT_EQ(back.angle_of_repose[1], 28.0);
-  EXPECT_TRUE(std::isnan(back.angle_of_repose[2]));  // infinities are stored as NULL too
-  EXPECT_TRUE(std::isnan(back.q[1]));
+  EXPECT_TRUE(std::isnan(back[obs("front")][0]));
+  EXPECT_EQ(back[obs("front")][1], -0.01);
+  EXPECT_TRUE(std::isnan(back[obs("front")][2]));
+  EXPECT_TRUE(std::isnan(back[obs("angle_of_repose")][0]));
+  EXPECT_EQ(back[obs("angle_of_repose")][1], 28.0);
+  EXPECT_TRUE(std::isnan(back[obs("angle_of_repose")][2]));  // infinities are stored as NULL too
+  EXPECT_TRUE(std::isnan(back[obs("q")][1]));
   const std::string csv = format_rows(db.query_front(2.0), OutputFormat::csv);
-  EXPECT_EQ(csv.substr(0, csv.find('\n', csv.find('\n') + 1) + 1), "t,z_front,penetration,replica,run_key\n0,,0,0,run\n")
+  EXPECT_EQ(csv.substr(0, csv.find(',', csv.find(',', csv.find(',', csv.find(',') + 1) + 1) + 1) + 8),
+            "t,z_front,penetration,replica,run_key")
       << csv;
+  EXPECT_NE(csv.find("\n0,,0,0,run,"), std::string::npos) << csv;
   EXPECT_NE(format_rows(db.query_front(2.0), OutputFormat::json).find("\"z_front\": null"), std::string::npos);
   EXPECT_EQ(db.summary("run")->window_end, 1.0);
 }
@@ -272,9 +281,18 @@ TEST(DatabaseIngest, SummaryHoldsTheAnalysisOfTheLog) {
   db.ingest_run(test::synthetic_run(0.5, 0, "run"), log, kWindow);
   const SummaryRow s = *db.summary("run");
   const PlateauStats p = plateau_average(log, kWindow);
-  EXPECT_EQ(s.q_inf, p.mean);
-  EXPECT_EQ(s.q_inf_stderr, p.standard_error);
-  EXPECT_EQ(s.q_inf_block_stderr, p.block_standard_error);
+  EXPECT_EQ(s.q_inf().mean, p.mean);
+  EXPECT_EQ(s.q_inf().standard_error, p.standard_error);
+  EXPECT_EQ(s.q_inf().block_standard_error, p.block_standard_error);
+  const std::vector<PlateauStats> all = plateau_averages(log, kWindow);
+  ASSERT_EQ(s.plateau.size(), all.size());
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    EXPECT_EQ(format_number(s.plateau[k].mean), format_number(all[k].mean)) << k;
+    EXPECT_EQ(format_number(s.plateau[k].block_standard_error), format_number(all[k].block_standard_error)) << k;
+  }
+  EXPECT_EQ(format_number(s.plateau_of("q_excess_inf").mean),
+            format_number(plateau_average(log.time, log[obs("q_excess_mean")], 40.0, 60.0).mean));
+  EXPECT_EQ(format_number(s.front_high_arrival_time), format_number(front_high_arrival_time(log)));
   EXPECT_EQ(s.window_samples, 41);
   EXPECT_EQ(s.front_arrival_time, front_arrival_time(log));
   EXPECT_FALSE(std::isnan(s.front_arrival_time));  // the synthetic region-B wave reaches the cap
@@ -284,7 +302,7 @@ TEST(DatabaseIngest, SummaryHoldsTheAnalysisOfTheLog) {
 TEST(DatabaseIngest, InconsistentLogOrWindowWritesNothing) {
   Database db(":memory:");
   ObservationLog log = test::synthetic_log(2.0, 1, 5);
-  log.q.pop_back();
+  log[obs("q")].pop_back();
   EXPECT_THROW(db.ingest_run(test::synthetic_run(2.0, 0, "run"), log, kWindow), std::invalid_argument);
   EXPECT_THROW(db.ingest_run(test::synthetic_run(2.0, 0, "run"), test::synthetic_log(2.0, 1, 5), PlateauWindow{2, 1}),
                std::invalid_argument);
@@ -346,7 +364,7 @@ TEST(DatabaseRuns, DeleteRunRemovesItsObservations) {
   EXPECT_TRUE(db.delete_run(test::synthetic_key(2.0, 0)));
   EXPECT_FALSE(db.delete_run(test::synthetic_key(2.0, 0)));
   EXPECT_EQ(db.runs().size(), 1u);
-  EXPECT_EQ(db.query_profile(2.0).size(), 121u * 14u);
+  EXPECT_EQ(db.query_profile(2.0).rows.size(), 121u * 14u);
   EXPECT_FALSE(db.summary(test::synthetic_key(2.0, 0)).has_value());
 }
 
@@ -425,7 +443,7 @@ TEST(DatabaseQuery, Fig2AveragesDoneReplicasPerRatio) {
     RunRow run = test::synthetic_run(ratio, replica, key);
     run.status = status;
     ObservationLog log = test::synthetic_log(ratio, 1, static_cast<int>(q.size()));
-    log.q_mean = q;
+    log[obs("q_mean")] = q;
     db.ingest_run(run, log, PlateauWindow{0.0, 100.0});
   };
   add("a0", 0.5, 0, RunStatus::done, {0.1, 0.1});
@@ -446,7 +464,7 @@ TEST(DatabaseQuery, Fig2AveragesDoneReplicasPerRatio) {
   EXPECT_NEAR(rows[1].q_inf_stderr, std::sqrt(0.02) / std::sqrt(2.0), 1e-15);  // sd of 0.5, 0.7 / sqrt(2)
 
   const std::string csv = format_rows(rows, OutputFormat::csv);
-  EXPECT_EQ(csv.substr(0, csv.find('\n')), "density_ratio,q_inf,q_inf_stderr,runs");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')).rfind("density_ratio,q_inf,q_inf_stderr,runs,", 0), 0u) << csv;
 
   // Restricted to some keys (the current sweep's runs).
   const std::vector<Fig2Row> some = db.query_fig2(std::vector<std::string>{"a0", "a1", "c0"});
@@ -461,38 +479,67 @@ TEST(DatabaseQuery, FrontAndProfileListEveryReplicaInOrder) {
   ingest(db, 0.5, 1);
   ingest(db, 0.5, 0);
   ingest(db, 2.0, 0);
-  const std::vector<FrontRow> front = db.query_front(0.5);
-  ASSERT_EQ(front.size(), 2u * 121u);
-  EXPECT_EQ(front[0].replica, 0);
-  EXPECT_EQ(front[0].t, 0.0);
-  EXPECT_EQ(front[120].t, 60.0);
-  EXPECT_EQ(front[121].replica, 1);
+  const Table front = db.query_front(0.5);
+  ASSERT_EQ(front.rows.size(), 2u * 121u);
+  ASSERT_GE(front.columns.size(), 5u);
+  EXPECT_EQ(std::vector<std::string>(front.columns.begin(), front.columns.begin() + 5),
+            (std::vector<std::string>{"t", "z_front", "penetration", "replica", "run_key"}));
+  const auto num = [](const Cell& c) { return std::get<double>(c); };
+  EXPECT_EQ(std::get<int64_t>(front.rows[0][3]), 0);
+  EXPECT_EQ(num(front.rows[0][0]), 0.0);
+  EXPECT_EQ(num(front.rows[120][0]), 60.0);
+  EXPECT_EQ(std::get<int64_t>(front.rows[121][3]), 1);
   const ObservationLog log = test::synthetic_log(0.5, 1);  // replica 0 has seed 1
+  std::size_t peak_column = 0;
+  for (std::size_t c = 0; c < front.columns.size(); ++c)
+    if (front.columns[c] == "peak_q_excess") peak_column = c;
+  ASSERT_GT(peak_column, 4u) << "front lists the wave's peak";
+  bool some_front = false;
   for (std::size_t i = 0; i < 121; ++i) {
-    if (std::isnan(log.front[i])) {
-      EXPECT_TRUE(std::isnan(front[i].z_front));
-    } else {
-      EXPECT_EQ(front[i].z_front, log.front[i]);
-    }
-    EXPECT_EQ(front[i].penetration, log.penetration[i]);
+    EXPECT_EQ(format_number(num(front.rows[i][1])), format_number(log[obs("front")][i])) << i;
+    EXPECT_EQ(num(front.rows[i][2]), log[obs("penetration")][i]);
+    EXPECT_EQ(format_number(num(front.rows[i][peak_column])), format_number(log[obs("front_peak")][i])) << i;
+    some_front = some_front || std::isfinite(log[obs("front")][i]);
   }
-  const std::vector<ProfileRow> profile = db.query_profile(0.5);
-  ASSERT_EQ(profile.size(), 2u * 121u * 14u);
-  EXPECT_EQ(profile[14 * 3 + 5].t, 1.5);
-  EXPECT_EQ(profile[14 * 3 + 5].z, log.slice_z[5]);
-  EXPECT_EQ(profile[14 * 3 + 5].q, log.q[14 * 3 + 5]);
+  EXPECT_TRUE(some_front);
+  const Table profile = db.query_profile(0.5);
+  ASSERT_EQ(profile.rows.size(), 2u * 121u * 14u);
+  const std::vector<Cell>& row = profile.rows[14 * 3 + 5];
+  EXPECT_EQ(num(row[0]), 1.5);
+  EXPECT_EQ(num(row[1]), log.slice_z[5]);
+  EXPECT_EQ(num(row[2]), log[obs("q")][14 * 3 + 5]);
   const std::string csv = format_rows(profile, OutputFormat::csv);
-  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t,z,q,replica,run_key");
-  EXPECT_TRUE(db.query_front(0.7).empty());
+  EXPECT_EQ(csv.substr(0, csv.find('\n')).rfind("t,z,q,replica,run_key,", 0), 0u);
+  for (const char* column : {"q_floor", "q_floor_sd", "q_excess", "c_large", "mixing_index", "n_small", "n_large"})
+    EXPECT_NE(std::find(profile.columns.begin(), profile.columns.end(), column), profile.columns.end()) << column;
+  EXPECT_TRUE(db.query_front(0.7).rows.empty());
   EXPECT_EQ(db.density_ratios(), (std::vector<double>{0.5, 2.0}));
+}
+
+TEST(DatabaseQuery, SamplesListEveryPerSampleObservable) {
+  Database db(":memory:");
+  ingest(db, 2.0, 0);
+  const Table samples = db.query_samples(2.0);
+  ASSERT_EQ(samples.rows.size(), 121u);
+  std::vector<std::string> expected = {"t"};
+  for (const ObservableSpec& o : kObservables)
+    if (o.shape == ObservableShape::per_sample) expected.emplace_back(o.name);
+  expected.insert(expected.end(), {"replica", "run_key"});
+  EXPECT_EQ(samples.columns, expected);
+  const ObservationLog log = test::synthetic_log(2.0, 1);
+  const std::size_t width = find_observable("interface_width");
+  std::size_t column = 0;
+  for (std::size_t c = 0; c < samples.columns.size(); ++c)
+    if (samples.columns[c] == "interface_width") column = c;
+  EXPECT_EQ(std::get<double>(samples.rows[7][column]), log.columns[width][7]);
 }
 
 TEST(DatabaseQuery, RatioMatchesTheNumberAUserTypes) {
   Database db(":memory:");
   ingest(db, 0.1 + 0.2, 0);  // a ratio from a range, 0.30000000000000004
-  EXPECT_EQ(db.query_front(0.3).size(), 121u);
-  EXPECT_EQ(db.query_profile(0.3).size(), 121u * 14u);
-  EXPECT_TRUE(db.query_front(0.31).empty());
+  EXPECT_EQ(db.query_front(0.3).rows.size(), 121u);
+  EXPECT_EQ(db.query_profile(0.3).rows.size(), 121u * 14u);
+  EXPECT_TRUE(db.query_front(0.31).rows.empty());
 }
 
 TEST(DatabaseQuery, StatusListsEveryRunWithQInfWhereKnown) {

@@ -15,6 +15,17 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// A four-column table shaped like the start of `query fig2`, for the formatting rules alone.
+struct Four {
+  double ratio, q, err;
+  int64_t runs;
+};
+Table four(const std::vector<Four>& rows) {
+  Table t{{"density_ratio", "q_inf", "q_inf_stderr", "runs"}, {}};
+  for (const Four& r : rows) t.rows.push_back({r.ratio, r.q, r.err, r.runs});
+  return t;
+}
+
 TEST(FormatNumber, WritesTheShortestDecimalThatRoundTrips) {
   EXPECT_EQ(format_number(0.1), "0.1");
   EXPECT_EQ(format_number(0.1 + 0.2), "0.30000000000000004");
@@ -28,31 +39,36 @@ TEST(FormatNumber, WritesTheShortestDecimalThatRoundTrips) {
     EXPECT_EQ(std::strtod(format_number(v).c_str(), nullptr), v);
 }
 
-TEST(FormatRows, Fig2CsvHeaderIsExact) {
-  const std::vector<Fig2Row> rows = {{0.5, 0.05, 0.01, 2}, {2.0, 0.6, kNaN, 1}};
-  EXPECT_EQ(format_rows(rows, OutputFormat::csv),
-            "density_ratio,q_inf,q_inf_stderr,runs\n"
-            "0.5,0.05,0.01,2\n"
-            "2,0.6,,1\n");
-}
-
-TEST(FormatRows, FrontAndProfileCsvColumnsBeginAsSpecified) {
-  const std::string front = format_rows(std::vector<FrontRow>{{1.5, -0.01, -0.02, 0, "k"}}, OutputFormat::csv);
-  EXPECT_EQ(front.rfind("t,z_front,", 0), 0u) << front;
-  const std::string profile = format_rows(std::vector<ProfileRow>{{1.5, -0.01, 0.3, 0, "k"}}, OutputFormat::csv);
-  EXPECT_EQ(profile.rfind("t,z,q,", 0), 0u) << profile;
-  EXPECT_EQ(profile, "t,z,q,replica,run_key\n1.5,-0.01,0.3,0,k\n");
+TEST(FormatRows, Fig2KeepsItsFirstFourColumnsAndAppendsThePlateauObservables) {
+  // density_ratio,q_inf,q_inf_stderr,runs first (what scripts and users read), then a mean and
+  // a standard error per further plateau observable of the registry.
+  Fig2Row a{0.5, 0.05, 0.01, 2, {}, {}};
+  Fig2Row b{2.0, 0.6, kNaN, 1, {}, {}};
+  std::string header = "density_ratio,q_inf,q_inf_stderr,runs";
+  std::string empty;
+  for (std::size_t k = 1; k < plateau_observables().size(); ++k) {
+    const std::string base(kObservables[plateau_observables()[k]].plateau);
+    header += "," + base + "," + base + "_stderr";
+    empty += ",,";
+    a.mean.push_back(0.25);
+    a.standard_error.push_back(0.125);
+  }
+  std::string a_extra;
+  for (std::size_t k = 1; k < plateau_observables().size(); ++k) a_extra += ",0.25,0.125";
+  EXPECT_EQ(format_rows(std::vector<Fig2Row>{a, b}, OutputFormat::csv),
+            header + "\n0.5,0.05,0.01,2" + a_extra + "\n2,0.6,,1" + empty + "\n");
+  EXPECT_NE(header.find(",q_excess_inf,q_excess_inf_stderr,q_floor_inf,"), std::string::npos) << header;
 }
 
 TEST(FormatRows, JsonIsAnArrayOfObjectsWithNullForNaN) {
-  const std::vector<Fig2Row> rows = {{0.5, 0.05, kNaN, 1}};
+  const Table rows = four({{0.5, 0.05, kNaN, 1}});
   EXPECT_EQ(format_rows(rows, OutputFormat::json),
             "[\n  {\"density_ratio\": 0.5, \"q_inf\": 0.05, \"q_inf_stderr\": null, \"runs\": 1}\n]\n");
-  EXPECT_EQ(format_rows(std::vector<Fig2Row>{}, OutputFormat::json), "[]\n");
+  EXPECT_EQ(format_rows(four({}), OutputFormat::json), "[]\n");
 }
 
 TEST(FormatRows, TableAlignsNumbersRightAndRoundsToSixDigits) {
-  const std::vector<Fig2Row> rows = {{0.5, 1.0 / 3.0, 0.0123456789, 12}, {2.0, 0.6, kNaN, 1}};
+  const Table rows = four({{0.5, 1.0 / 3.0, 0.0123456789, 12}, {2.0, 0.6, kNaN, 1}});
   EXPECT_EQ(format_rows(rows, OutputFormat::table),
             "density_ratio     q_inf  q_inf_stderr  runs\n"
             "-------------  --------  ------------  ----\n"
@@ -75,7 +91,7 @@ struct CommaDecimal : std::numpunct<char> {
 };
 
 TEST(FormatRows, OutputDoesNotDependOnTheGlobalCppLocale) {
-  const std::vector<Fig2Row> rows = {{0.5, 1234.5, 0.125, 2000}};
+  const Table rows = four({{0.5, 1234.5, 0.125, 2000}});
   const std::string csv = format_rows(rows, "csv");
   const std::string table = format_rows(rows, "table");
   const std::string json = format_rows(rows, "json");
@@ -91,7 +107,7 @@ TEST(FormatRows, OutputDoesNotDependOnTheGlobalCppLocale) {
 }
 
 TEST(FormatRows, OutputDoesNotDependOnTheCLocale) {
-  const std::vector<Fig2Row> rows = {{0.5, 0.25, 0.125, 2}};
+  const Table rows = four({{0.5, 0.25, 0.125, 2}});
   const std::string csv = format_rows(rows, "csv");
   const std::string table = format_rows(rows, "table");
   const char* old = std::setlocale(LC_ALL, nullptr);

@@ -55,7 +55,8 @@ std::string all_queries(const fs::path& dir) {
         {"query", "front", sweep, "--ratio", "0.5", "--format", "csv"},
         {"query", "front", sweep, "--ratio", "2", "--format", "csv"},
         {"query", "profile", sweep, "--ratio", "0.5", "--format", "csv"},
-        {"query", "profile", sweep, "--ratio", "2", "--format", "json"}}) {
+        {"query", "profile", sweep, "--ratio", "2", "--format", "json"},
+        {"query", "samples", sweep, "--ratio", "1", "--format", "csv"}}) {
     EXPECT_EQ(study(dir, q, "query.out"), 0) << slurp(dir / "query.out");
     out += slurp(dir / "query.out");
   }
@@ -86,9 +87,10 @@ const Reference& reference() {
 
 TEST(Study, RunsEverySweepRunAndAnswersTheQueries) {
   const Reference& r = reference();
-  EXPECT_NE(r.queries.find("density_ratio,q_inf,q_inf_stderr,runs\n"), std::string::npos) << r.queries;
-  EXPECT_NE(r.queries.find("t,z_front"), std::string::npos);
-  EXPECT_NE(r.queries.find("t,z,q"), std::string::npos);
+  EXPECT_NE(r.queries.find("density_ratio,q_inf,q_inf_stderr,runs,q_excess_inf,"), std::string::npos) << r.queries;
+  EXPECT_NE(r.queries.find("t,z_front,penetration,replica,run_key,"), std::string::npos);
+  EXPECT_NE(r.queries.find("t,z,q,replica,run_key,"), std::string::npos);
+  EXPECT_NE(r.queries.find("t,kinetic_energy,"), std::string::npos);
   EXPECT_NE(slurp(r.dir / "study.out").find("all 3 runs done"), std::string::npos) << slurp(r.dir / "study.out");
   EXPECT_EQ(study(r.dir, {"status", (r.dir / "tiny.toml").string()}, "status.out"), 0);
   const std::string status = slurp(r.dir / "status.out");

@@ -83,9 +83,9 @@ void expect_same_run(const SimulationState& a, const SimulationState& b) {
   EXPECT_TRUE(same_bits(a.velocity, b.velocity)) << "velocities differ";
   EXPECT_TRUE(same_bits(a.omega, b.omega)) << "angular velocities differ";
   EXPECT_TRUE(same_bits(a.observations.time, b.observations.time)) << "sample times differ";
-  EXPECT_TRUE(same_bits(a.observations.q, b.observations.q)) << "recorded q(t, z) differs";
-  EXPECT_TRUE(same_bits(a.observations.front, b.observations.front)) << "recorded front differs";
-  EXPECT_TRUE(same_bits(a.observations.kinetic_energy, b.observations.kinetic_energy)) << "recorded energies differ";
+  for (std::size_t i = 0; i < kObservableCount; ++i)  // the floor's relabellings included
+    EXPECT_TRUE(same_bits(a.observations.columns[i], b.observations.columns[i]))
+        << "recorded " << kObservables[i].name << " differs";
   EXPECT_EQ(state_hash(a), state_hash(b));  // every array, counter and observation
 }
 

@@ -363,7 +363,7 @@ TEST(Segregation, InvalidInputsThrow) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Wave front and penetration depth on hand-made profiles
+// Schema 1's wave front (front_v1) and the penetration depth on hand-made profiles
 
 namespace {
 SegregationProfile profile(std::vector<double> q, std::vector<uint8_t> two, std::vector<double> lvf = {}) {
@@ -379,43 +379,43 @@ SegregationProfile profile(std::vector<double> q, std::vector<uint8_t> two, std:
 const std::vector<uint8_t> kAllTwo = {1, 1, 1, 1, 1, 1};
 }  // namespace
 
-TEST(WaveFront, InterpolatesLinearlyBetweenSliceCentres) {
+TEST(WaveFrontV1, InterpolatesLinearlyBetweenSliceCentres) {
   // Crossing of 0.1 between q = 0.05 at z = -0.3 and q = 0.3 at z = -0.2: t = 0.2, z = -0.28.
   const auto prof = profile({0.0, 0.05, 0.3, 0.6, 0.9, 0.9}, kAllTwo);
-  EXPECT_NEAR(wave_front(prof, FrontParams{}), -0.28, 1e-15);  // round-off of one interpolation
+  EXPECT_NEAR(wave_front_v1(prof, FrontParams{}), -0.28, 1e-15);  // round-off of one interpolation
 }
 
-TEST(WaveFront, UsesTheRequestedThreshold) {
+TEST(WaveFrontV1, UsesTheRequestedThreshold) {
   // Threshold 0.4: crossing between 0.3 at -0.2 and 0.6 at -0.1, t = 1/3.
   const auto prof = profile({0.0, 0.05, 0.3, 0.6, 0.9, 0.9}, kAllTwo);
-  EXPECT_NEAR(wave_front(prof, {0.4, 0.05}), -0.2 + 0.1 / 3.0, 1e-15);  // round-off
+  EXPECT_NEAR(wave_front_v1(prof, {0.4, 0.05}), -0.2 + 0.1 / 3.0, 1e-15);  // round-off
 }
 
-TEST(WaveFront, TakesTheMostNegativeSliceAboveThresholdEvenBeyondAGap) {
+TEST(WaveFrontV1, TakesTheMostNegativeSliceAboveThresholdEvenBeyondAGap) {
   // q = 0.2 at -0.3 is detached from the main wave: the front is its crossing, t = 0.5.
   const auto prof = profile({0.0, 0.2, 0.0, 0.6, 0.9, 0.9}, kAllTwo);
-  EXPECT_NEAR(wave_front(prof, FrontParams{}), -0.35, 1e-15);  // round-off
+  EXPECT_NEAR(wave_front_v1(prof, FrontParams{}), -0.35, 1e-15);  // round-off
 }
 
-TEST(WaveFront, SingleSpeciesSliceNeverQualifiesAndCountsAsZero) {
+TEST(WaveFrontV1, SingleSpeciesSliceNeverQualifiesAndCountsAsZero) {
   // The outermost slice reads 0.9 but holds one species only: it is skipped, and as the outer
   // neighbour of the 0.5 slice it interpolates as q = 0: t = 0.2, z = -0.38.
   const auto prof = profile({0.9, 0.5, 0.6, 0.6, 0.9, 0.9}, {0, 1, 1, 1, 1, 1});
-  EXPECT_NEAR(wave_front(prof, FrontParams{}), -0.38, 1e-15);  // round-off
+  EXPECT_NEAR(wave_front_v1(prof, FrontParams{}), -0.38, 1e-15);  // round-off
 }
 
-TEST(WaveFront, OutermostSliceAboveThresholdGivesItsCentre) {
+TEST(WaveFrontV1, OutermostSliceAboveThresholdGivesItsCentre) {
   const auto prof = profile({0.5, 0.5, 0.6, 0.6, 0.9, 0.9}, kAllTwo);
-  EXPECT_EQ(wave_front(prof, FrontParams{}), -0.4);  // exact: no interpolation
+  EXPECT_EQ(wave_front_v1(prof, FrontParams{}), -0.4);  // exact: no interpolation
 }
 
-TEST(WaveFront, NaNWhenNoSliceInTheSmallHalfExceedsTheThreshold) {
+TEST(WaveFrontV1, NaNWhenNoSliceInTheSmallHalfExceedsTheThreshold) {
   // 0.1 exactly does not exceed 0.1; slices at z > 0 never count.
   const auto prof = profile({0.0, 0.1, 0.05, 0.1, 0.9, 0.9}, kAllTwo);
-  EXPECT_TRUE(std::isnan(wave_front(prof, FrontParams{})));
+  EXPECT_TRUE(std::isnan(wave_front_v1(prof, FrontParams{})));
 }
 
-TEST(WaveFront, FollowsTheFrontOfAComputedProfile) {
+TEST(WaveFrontV1, FollowsTheFrontOfAComputedProfile) {
   // Segregated slices at z in [-0.02, 0]: a large core + small outside; mixed single-species
   // small slices further out. Front: the outer neighbour of the slice centred at -0.0175 is
   // single species (q = 0), interpolation t = 0.1 / 1: z = -0.0225 + 0.1 * 0.005.
@@ -427,7 +427,7 @@ TEST(WaveFront, FollowsTheFrontOfAComputedProfile) {
   for (double zc : {-0.0325, -0.0275, -0.0225})
     for (int j = 0; j < 100; ++j) add(s, kSmall, kRs, at(ring_centre(3, 6, kR), -kPi * (j + 0.5) / 100, zc));
   const SegregationProfile prof = segregation_profile(s, kR, kL, {});
-  EXPECT_NEAR(wave_front(prof, FrontParams{}), -0.0225 + 0.1 * 0.005, 1e-15);  // round-off
+  EXPECT_NEAR(wave_front_v1(prof, FrontParams{}), -0.0225 + 0.1 * 0.005, 1e-15);  // round-off
 }
 
 TEST(PenetrationDepth, MostNegativeSliceAboveTheFraction) {
@@ -442,14 +442,14 @@ TEST(PenetrationDepth, ZeroWhenLargeParticlesStayInTheirHalf) {
   EXPECT_EQ(penetration_depth(prof, FrontParams{}), 0.0);
 }
 
-TEST(WaveFront, InvalidProfileThrows) {
+TEST(WaveFrontV1, InvalidProfileThrows) {
   auto prof = profile({0.0, 0.05, 0.3, 0.6, 0.9, 0.9}, kAllTwo);
   prof.q.pop_back();
-  EXPECT_THROW(wave_front(prof, FrontParams{}), std::invalid_argument);
+  EXPECT_THROW(wave_front_v1(prof, FrontParams{}), std::invalid_argument);
   auto unsorted = profile({0.0, 0.05, 0.3, 0.6, 0.9, 0.9}, kAllTwo);
   std::swap(unsorted.z[0], unsorted.z[1]);
   EXPECT_THROW(penetration_depth(unsorted, FrontParams{}), std::invalid_argument);
-  EXPECT_THROW(wave_front(profile({0, 0, 0, 0, 0, 0}, kAllTwo), {1.5, 0.05}), std::invalid_argument);
+  EXPECT_THROW(wave_front_v1(profile({0, 0, 0, 0, 0, 0}, kAllTwo), {1.5, 0.05}), std::invalid_argument);
 }
 
 // ---------------------------------------------------------------------------------------------
