@@ -48,6 +48,9 @@ std::string format_rows(const std::vector<Row>& rows, std::string_view format) {
   return format_rows(to_table(rows), format);
 }
 
+// A JSON string literal of `s` (quotes, backslashes and control characters escaped).
+std::string json_string(const std::string& s);
+
 // Shortest round-trip decimal of a finite double ("0.1", "1e-05", "-0"); "null" otherwise.
 std::string format_number(double value);
 

@@ -78,7 +78,7 @@ inline constexpr ObservableSpec kObservables[] = {
     {"kinetic_energy", ObservableShape::per_sample, "J", "", "", compute::kinetic_energy,
      "mean kinetic energy per particle, translation + rotation"},
     {"max_overlap", ObservableShape::per_sample, "", "", "", compute::max_overlap,
-     "largest overlap / smaller diameter of the contacts at the sample"},
+     "largest overlap / smaller diameter, pairs and walls (the last step; study observe: the geometry)"},
     {"contacts_per_particle", ObservableShape::per_sample, "", "", "", compute::contacts_per_particle,
      "particle-particle contacts per particle, each contact counted for both"},
     {"wall_contacts_per_particle", ObservableShape::per_sample, "", "", "", compute::wall_contacts_per_particle,

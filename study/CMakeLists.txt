@@ -10,6 +10,7 @@ add_library(segwave_study
   catalogue.cpp
   manager.cpp
   cmd_study.cpp
+  cmd_observe.cpp
 )
 target_include_directories(segwave_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segwave_study PUBLIC segwave_engine segwave_db Boost::program_options PRIVATE tomlplusplus::tomlplusplus)

@@ -20,5 +20,6 @@ int cmd_run(const std::vector<std::string>& args);
 int cmd_status(const std::vector<std::string>& args);
 int cmd_query(const std::vector<std::string>& args);
 int cmd_reindex(const std::vector<std::string>& args);
+int cmd_observe(const std::vector<std::string>& args);
 
 }  // namespace segwave

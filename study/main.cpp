@@ -27,6 +27,8 @@ const char* kUsage =
     "  status   runs of a sweep: done / running / pending / failed, progress, q_inf\n"
     "  query    fig2 | front | profile | samples SWEEP [--ratio R] [--format table|csv|json]\n"
     "  reindex  rebuild the sweep's results database from its run directories\n"
+    "  observe  every observable of one snapshot, checkpoint or LAMMPS data/dump file (FILE [--format\n"
+    "           table|csv|json]; --list for the registry)\n"
     "  worker   run or resume one run directory (checkpointed; SIGINT/SIGTERM checkpoint and exit)\n"
     "\n"
     "options:\n"
@@ -60,6 +62,7 @@ int main(int argc, char** argv) {
     if (cmd == "status") return segwave::cmd_status(args);
     if (cmd == "query") return segwave::cmd_query(args);
     if (cmd == "reindex") return segwave::cmd_reindex(args);
+    if (cmd == "observe") return segwave::cmd_observe(args);
     std::cerr << "study: unknown command '" << cmd << "'\n\n" << kUsage;
     return 2;
   } catch (const segwave::UsageError& e) {

@@ -3,8 +3,9 @@ add_executable(segwave_e2e_tests
   test_worker_restart.cpp
   test_study.cpp
   test_bench.cpp
+  test_observe.cpp
 )
-target_link_libraries(segwave_e2e_tests PRIVATE segwave_engine SQLite::SQLite3 GTest::gtest_main)
+target_link_libraries(segwave_e2e_tests PRIVATE segwave_engine segwave_db SQLite::SQLite3 GTest::gtest_main)
 target_compile_definitions(segwave_e2e_tests PRIVATE
   SEGWAVE_STUDY_BINARY="$<TARGET_FILE:study>"
   SEGWAVE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
