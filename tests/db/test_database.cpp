@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -176,6 +177,70 @@ TEST_F(DatabaseFile, ReadOnlyOpenOfAMissingFileFailsWithoutCreatingIt) {
   EXPECT_THROW(Database db(file, OpenMode::read_only), DatabaseError);
   EXPECT_FALSE(fs::exists(file));
   EXPECT_THROW(Database db(dir_ / "no" / "such" / "dir" / "results.sqlite"), DatabaseError);
+}
+
+// --- migration from schema 1 (tests/db/data: a database written by segwave at schema 1) ---
+
+const fs::path kData = fs::path(__FILE__).parent_path() / "data";
+
+// The first `n` comma-separated fields of every line.
+std::string first_fields(const std::string& csv, int n) {
+  std::string out, line;
+  std::stringstream in(csv);
+  while (std::getline(in, line)) {
+    std::size_t at = 0;
+    for (int k = 0; k < n && at != std::string::npos; ++k) at = line.find(',', at == 0 && k == 0 ? 0 : at + 1);
+    out += line.substr(0, at) + "\n";
+  }
+  return out;
+}
+
+TEST_F(DatabaseFile, ASchemaOneDatabaseReadsAsItWasAndMigratesWhenOpenedReadWrite) {
+  const fs::path file = dir_ / "results.sqlite";
+  fs::copy_file(kData / "schema1-tiny.sqlite", file);
+  const std::string before = read_bytes(file);
+  const std::string fig2 = read_bytes(kData / "schema1-tiny.fig2.csv");
+  const std::string front = read_bytes(kData / "schema1-tiny.front-0.5.csv");
+  const std::string profile = read_bytes(kData / "schema1-tiny.profile-2.csv");
+  ASSERT_FALSE(fig2.empty());
+  double kinetic_energy = 0.0;
+  {
+    // Read-only: read as it is, the columns it lacks as NULL; the file is not touched.
+    Database old(file, OpenMode::read_only);
+    EXPECT_EQ(old.schema_version(), 1);
+    EXPECT_EQ(first_fields(format_rows(old.query_fig2(), OutputFormat::csv), 4), fig2);
+    EXPECT_EQ(first_fields(format_rows(old.query_front(0.5), OutputFormat::csv), 5), front);
+    EXPECT_EQ(first_fields(format_rows(old.query_profile(2.0), OutputFormat::csv), 5), profile);
+    const ObservationLog log = old.observations("3798cff3f77c9fa2");
+    ASSERT_EQ(log.samples(), 11u);
+    kinetic_energy = log[obs("kinetic_energy")][0];
+    EXPECT_GT(kinetic_energy, 0.0);
+    EXPECT_TRUE(std::isnan(log[obs("q_excess_mean")][0]));  // not in schema 1
+    EXPECT_EQ(log[obs("q_floor")].size(), 11u * log.slices());
+    EXPECT_TRUE(std::isnan(log[obs("q_floor")][0]));
+    EXPECT_TRUE(std::isnan(old.summary("3798cff3f77c9fa2")->front_high_arrival_time));
+    EXPECT_EQ(old.summary("3798cff3f77c9fa2")->q_inf().mean, 0.0);
+  }
+  EXPECT_EQ(read_bytes(file), before);
+  {
+    // Read-write: migrated to the current schema in place, every old row kept.
+    Database db(file);
+    EXPECT_EQ(db.schema_version(), Database::kSchemaVersion);
+    EXPECT_EQ(db.runs().size(), 3u);
+    EXPECT_EQ(first_fields(format_rows(db.query_fig2(), OutputFormat::csv), 4), fig2);
+    EXPECT_EQ(first_fields(format_rows(db.query_front(0.5), OutputFormat::csv), 5), front);
+    EXPECT_EQ(first_fields(format_rows(db.query_profile(2.0), OutputFormat::csv), 5), profile);
+    EXPECT_EQ(db.observations("3798cff3f77c9fa2")[obs("kinetic_energy")][0], kinetic_energy);
+    const Table samples = db.query_samples(2.0);
+    EXPECT_EQ(samples.rows.size(), 11u);
+    // New runs go in beside the old ones, with every column.
+    ingest(db, 0.75, 0);
+    EXPECT_EQ(db.runs().size(), 4u);
+    EXPECT_EQ(db.observations(test::synthetic_key(0.75, 0)).samples(), 121u);
+  }
+  EXPECT_EQ(header_field(read_bytes(file), 60), static_cast<uint32_t>(Database::kSchemaVersion));
+  Database again(file, OpenMode::read_only);
+  EXPECT_EQ(again.schema_version(), Database::kSchemaVersion);
 }
 
 TEST_F(DatabaseFile, ReadOnlyDatabaseRefusesWrites) {

@@ -1,6 +1,8 @@
 add_executable(segwave_unit_tests
   test_neighbor.cpp
   test_observables.cpp
+  test_measures.cpp
+  test_registry.cpp
   test_params.cpp
   test_sweep.cpp
 )
