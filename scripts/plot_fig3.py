@@ -1,20 +1,29 @@
 #!/usr/bin/python3
 """Fig. 3 of Dury & Ristow (1999) from a segwave results database: the time evolution of the
-segregation parameter q(t, z) along the drum axis for one density ratio, as a heat map (time
-across, axial position up, q as colour), with the wave front z_f(t) of each run drawn over it.
+segregation along the drum axis for one density ratio, as a heat map (time across, axial
+position up, colour: q_excess(t, z), the segregation above the measured noise floor; --quantity
+q for the raw parameter as the paper drew it, or c_large, mixing_index, q_floor), with the
+segregation wave of each run drawn over it: its leading edges z_front(t) in the small half and
+z_front_high(t) in the large half (white), and its peak (white dots).
 
 A heat map rather than the paper's 3-D surface: a surface hides whatever lies behind a ridge,
 while the map shows every (t, z) cell at once; the segregation wave of region B is a slanted band
 whose slope is the front speed, and the front and the initial interface (z = 0) can be drawn on it.
 
 With several replicas of the ratio the map is their mean (over the samples they share);
---replica picks one.
+--replica picks one. A database of schema 1 has only q (and schema 1's front).
 
-usage: plot_fig3.py RESULTS.sqlite --ratio R [--replica N] [--out fig3.png]
+usage: plot_fig3.py RESULTS.sqlite --ratio R [--quantity q_excess|q|c_large|mixing_index|q_floor]
+                    [--replica N] [--out fig3.png]
 """
 import argparse
 
-from segwave_results import fail, open_results
+from segwave_results import fail, has_column, open_results
+
+QUANTITIES = ("q_excess", "q", "c_large", "mixing_index", "q_floor")
+LABELS = {"q_excess": r"$q_{excess}(t, z)$ (above the noise floor)", "q": "q(t, z)",
+          "c_large": r"large volume share $c_{large}(t, z)$", "mixing_index": "contact mixing index M(t, z)",
+          "q_floor": r"noise floor $q_{floor}(t, z)$"}
 
 
 def runs_at(db, ratio):
@@ -33,21 +42,29 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("database", help="results.sqlite of a study")
     ap.add_argument("--ratio", type=float, required=True, help="density ratio rho_small / rho_large")
+    ap.add_argument("--quantity", default="q_excess", choices=QUANTITIES, help="what the colour shows (default q_excess)")
     ap.add_argument("--replica", type=int, help="one replica instead of the mean over all")
     ap.add_argument("--out", help="PNG to write (default fig3_<ratio>.png)")
     args = ap.parse_args()
     out = args.out or f"fig3_{args.ratio:g}.png"
 
     db = open_results(args.database)
+    quantity = args.quantity
+    if not has_column(db, "profile", quantity):
+        if args.quantity != "q_excess":
+            fail(f"{args.database} has no {quantity} (a database of schema 1): use --quantity q")
+        quantity = "q"  # schema 1: the raw q is all there is
+    new_fronts = has_column(db, "samples", "front_high")
     runs = runs_at(db, args.ratio)
     if args.replica is not None:
         runs = [r for r in runs if r[1] == args.replica]
     import numpy as np
     maps, fronts, times, z = [], [], None, None
     for key, replica in runs:
-        rows = db.execute("SELECT s.idx, s.time, s.front FROM samples s WHERE s.run_key = ? ORDER BY s.idx",
+        extra = ", s.front_high, s.front_peak_z" if new_fronts else ", NULL, NULL"
+        rows = db.execute(f"SELECT s.idx, s.time, s.front{extra} FROM samples s WHERE s.run_key = ? ORDER BY s.idx",
                           (key,)).fetchall()
-        prof = db.execute("SELECT sample_idx, slice_idx, z, q FROM profile WHERE run_key = ? "
+        prof = db.execute(f"SELECT sample_idx, slice_idx, z, {quantity} FROM profile WHERE run_key = ? "
                           "ORDER BY sample_idx, slice_idx", (key,)).fetchall()
         if not rows or not prof:
             continue
@@ -62,7 +79,8 @@ def main():
         z = run_z
         times = t if times is None or len(t) < len(times) else times
         maps.append(q)
-        fronts.append((replica, t, np.array([np.nan if r[2] is None else r[2] for r in rows])))
+        column = lambda j: np.array([np.nan if r[j] is None else r[j] for r in rows])  # noqa: E731
+        fronts.append((replica, t, column(2), column(3), column(4)))
     if not maps:
         what = f"replica {args.replica} of " if args.replica is not None else ""
         fail(f"no samples for {what}density ratio {args.ratio:g} in {args.database} "
@@ -76,11 +94,16 @@ def main():
 
     fig, ax = plt.subplots(figsize=(7.0, 4.2), dpi=150)
     zmm = z * 1e3
-    vmax = max(0.1, float(np.nanmax(q))) if np.isfinite(q).any() else 1.0
-    mesh = ax.pcolormesh(times, zmm, q.T, shading="nearest", cmap="viridis", vmin=0.0, vmax=vmax)
-    fig.colorbar(mesh, ax=ax, label="q(t, z)")
-    for k, (replica, t, front) in enumerate(fronts):
-        ax.plot(t, front * 1e3, color="white", lw=1.0, alpha=0.9, label="wave front $z_f$" if k == 0 else None)
+    if quantity in ("c_large", "mixing_index"):
+        vmin, vmax = (0.0, 1.0) if quantity == "c_large" else (-0.2, 1.0)
+    else:
+        vmin, vmax = 0.0, max(0.1, float(np.nanmax(q))) if np.isfinite(q).any() else 1.0
+    mesh = ax.pcolormesh(times, zmm, q.T, shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax)
+    fig.colorbar(mesh, ax=ax, label=LABELS[quantity])
+    for k, (replica, t, front, front_high, peak) in enumerate(fronts):
+        ax.plot(t, front * 1e3, color="white", lw=1.0, alpha=0.9, label="wave fronts" if k == 0 else None)
+        ax.plot(t, front_high * 1e3, color="white", lw=1.0, alpha=0.9)
+        ax.plot(t, peak * 1e3, ".", color="white", ms=2.5, alpha=0.8, label="wave peak" if k == 0 and new_fronts else None)
     ax.axhline(0.0, color="white", ls=":", lw=0.8)
     half = 0.5 * (zmm[1] - zmm[0]) if len(zmm) > 1 else 1.0
     ax.set_ylim(zmm[0] - half, zmm[-1] + half)
@@ -89,8 +112,8 @@ def main():
     ax.set_ylabel("z [mm]  (small particles start at z < 0)")
     which = f"replica {args.replica}" if args.replica is not None else (
         f"mean of {len(maps)} runs" if len(maps) > 1 else "1 run")
-    ax.set_title(rf"segregation q(t, z) at $\rho_s / \rho_l$ = {args.ratio:g} ({which})", fontsize=9)
-    if any(np.isfinite(f[2]).any() for f in fronts):
+    ax.set_title(rf"{quantity}(t, z) at $\rho_s / \rho_l$ = {args.ratio:g} ({which})", fontsize=9)
+    if any(np.isfinite(f[2]).any() or np.isfinite(f[3]).any() for f in fronts):
         ax.legend(loc="upper right", fontsize=7, facecolor="0.3", labelcolor="white", framealpha=0.6)
     fig.tight_layout()
     fig.savefig(out)

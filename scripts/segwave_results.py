@@ -28,3 +28,8 @@ def open_results(path):
     if version > SCHEMA_VERSION:
         fail(f"{path} has schema version {version}; this script understands up to {SCHEMA_VERSION}")
     return db
+
+
+def has_column(db, table, column):
+    """True when the table has the column (a schema-1 database lacks the registry's later ones)."""
+    return any(row[1] == column for row in db.execute(f"PRAGMA table_info({table})"))
