@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "cli_util.h"
+#include "observations.h"
 #include "lammps_data.h"
 #include "presets.h"
 #include "scene.h"
@@ -222,7 +223,7 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, const st
 
 int cmd_bench(const std::vector<std::string>& args) {
   double ratio = 0.5, dt = 0.0, omega = 1.5, skin = 0.0;
-  int64_t steps = 20000, warmup = 2000;
+  int64_t steps = 20000, warmup = 2000, samples = 0;
   int threads = 0;
   int64_t block = 1000;
   bool per_cpu = false;
@@ -245,6 +246,8 @@ int cmd_bench(const std::vector<std::string>& args) {
       ("per-cpu", po::bool_switch(&per_cpu),
        "with --alternate: one-thread blocks once bound to each CPU the process may use; the one-thread "
        "speed is their mean")
+      ("samples", po::value(&samples)->default_value(samples),
+       "after the timed steps, time this many observation samples (record_sample) and their share of a sample interval")
       ("format", po::value(&format)->default_value(format), "table | json");
   po::variables_map vm;
   if (!parse_options("bench", args, desc, vm)) return 0;
@@ -313,16 +316,39 @@ int cmd_bench(const std::vector<std::string>& args) {
   const double ms_pairs = (tm.pairs - timings0.pairs) * per_step;
   const double ms_gather = (tm.gather - timings0.gather) * per_step;
   const double ms_rebuild = (tm.rebuild - timings0.rebuild) * per_step;
+  // Observation samples on the final state (after the hash: they append to its log): the whole
+  // record_sample, and the noise floor with q and the contact mixing index alone.
+  double sample_ms = 0.0, floor_index_ms = 0.0;
+  const int64_t steps_per_sample = std::llround(p.observe.sample_interval / sim.constants().dt);
+  if (samples > 0) {
+    const auto t1 = std::chrono::steady_clock::now();
+    for (int64_t k = 0; k < samples; ++k) record_sample(sim);
+    const auto t2 = std::chrono::steady_clock::now();
+    for (int64_t k = 0; k < samples; ++k) {
+      const SimulationState& st = sim.state();
+      const SegregationProfile prof =
+          segregation_profile(st, p.drum.radius, p.drum.length, p.observe.segregation, p.scene.seed, st.step);
+      const ContactStats c = contact_stats(st, sim.neighbors(), p.drum.radius, p.drum.length, p.observe.segregation);
+      if (prof.z.empty() || c.pair_contacts < 0) std::printf("?\n");  // keep the work
+    }
+    const auto t3 = std::chrono::steady_clock::now();
+    sample_ms = 1e3 * std::chrono::duration<double>(t2 - t1).count() / static_cast<double>(samples);
+    floor_index_ms = 1e3 * std::chrono::duration<double>(t3 - t2).count() / static_cast<double>(samples);
+  }
+  const double interval_ms = static_cast<double>(steps_per_sample) * 1e3 * seconds / static_cast<double>(steps);
   if (format == "json") {
     std::printf(
         "{\"particles\": %zu, \"steps\": %lld, \"threads\": %d, \"seconds\": %.6f, \"particle_steps_per_s\": %.1f, "
         "\"ms_per_step\": %.6f, \"contacts_per_particle\": %.4f, \"neighbor_rebuilds\": %lld, \"dt\": %.9g, "
         "\"warmup_steps\": %lld, \"setup_seconds\": %.3f, \"state_hash\": \"%s\", \"version\": \"%s\", "
         "\"git_commit\": \"%s\", \"simd\": \"%s\", \"ms_per_step_parts\": {\"integrate\": %.4f, \"pairs\": %.4f, \"gather\": %.4f, "
-        "\"rebuild\": %.4f}}\n",
+        "\"rebuild\": %.4f}, \"samples\": %lld, \"sample_ms\": %.4f, \"floor_index_ms\": %.4f, "
+        "\"steps_per_sample\": %lld, \"sample_share\": %.6g, \"floor_index_share\": %.6g}\n",
         s.size(), static_cast<long long>(steps), used_threads, seconds, pss, 1e3 * seconds / steps, cpp,
         static_cast<long long>(rebuilds), sim.constants().dt, static_cast<long long>(warmup), setup_s, hash.c_str(),
-        engine_version(), engine_git_commit(), sim.simd_kernel(), ms_integrate, ms_pairs, ms_gather, ms_rebuild);
+        engine_version(), engine_git_commit(), sim.simd_kernel(), ms_integrate, ms_pairs, ms_gather, ms_rebuild,
+        static_cast<long long>(samples), sample_ms, floor_index_ms, static_cast<long long>(steps_per_sample),
+        sample_ms / interval_ms, floor_index_ms / interval_ms);
   } else {
     std::printf("particles            %zu\n", s.size());
     std::printf("threads              %d (pair kernel %s)\n", used_threads, sim.simd_kernel());
@@ -338,6 +364,14 @@ int cmd_bench(const std::vector<std::string>& args) {
     std::printf("ms / step by part    integrate %.3f, pairs %.3f, gather+walls %.3f, rebuild %.3f\n", ms_integrate,
                 ms_pairs, ms_gather, ms_rebuild);
     std::printf("state_hash           %s\n", hash.c_str());
+    if (samples > 0) {
+      std::printf("observation sample   %.3f ms (floor + q + mixing index %.3f ms), mean of %lld\n", sample_ms,
+                  floor_index_ms, static_cast<long long>(samples));
+      std::printf("sample interval      %.6g s = %lld steps = %.1f ms at this speed: samples cost %.4f %% "
+                  "(floor + index %.4f %%)\n",
+                  p.observe.sample_interval, static_cast<long long>(steps_per_sample), interval_ms,
+                  100.0 * sample_ms / interval_ms, 100.0 * floor_index_ms / interval_ms);
+    }
   }
   return 0;
 }
