@@ -34,6 +34,15 @@ run 0 "$py" "$scripts/plot_fig2.py" "$db" --out "$work/fig2.png";          check
 run 0 "$py" "$scripts/plot_fig2.py" "$db" --logx --out "$work/fig2_log.png"; check_png plot_fig2 "$work/fig2_log.png"
 run 0 "$py" "$scripts/plot_fig3.py" "$db" --ratio 2 --out "$work/fig3_2.png"; check_png plot_fig3 "$work/fig3_2.png"
 run 0 "$py" "$scripts/plot_fig3.py" "$db" --ratio 0.5 --out "$work/fig3_05.png"; check_png plot_fig3 "$work/fig3_05.png"
+run 0 "$py" "$scripts/plot_fig2.py" "$db" --mixing --out "$work/fig2_m.png"; check_png plot_fig2 "$work/fig2_m.png"
+run 0 "$py" "$scripts/plot_fig3.py" "$db" --ratio 0.5 --quantity q --out "$work/fig3_q.png"; check_png plot_fig3 "$work/fig3_q.png"
+run 0 "$py" "$scripts/plot_fig3.py" "$db" --ratio 2 --quantity c_large --out "$work/fig3_c.png"; check_png plot_fig3 "$work/fig3_c.png"
+# A database written at schema 1 (tests/db/data): q_inf and q only, no error.
+old=$work/schema1.sqlite
+cp "$scripts/../tests/db/data/schema1-tiny.sqlite" "$old" || exit 1
+run 0 "$py" "$scripts/plot_fig2.py" "$old" --out "$work/fig2_old.png";     check_png plot_fig2 "$work/fig2_old.png"
+run 0 "$py" "$scripts/plot_fig3.py" "$old" --ratio 2 --out "$work/fig3_old.png"; check_png plot_fig3 "$work/fig3_old.png"
+run 1 "$py" "$scripts/plot_fig3.py" "$old" --ratio 2 --quantity c_large --out "$work/x.png"
 run 0 "$py" "$scripts/plot_front.py" "$db" --out "$work/front.png";        check_png plot_front "$work/front.png"
 run 0 "$py" "$scripts/plot_front.py" "$db" --ratio 0.5 --ratio 2 --out "$work/front_2.png"; check_png plot_front "$work/front_2.png"
 for s in plot_fig2 plot_fig3 plot_front; do

@@ -90,6 +90,20 @@ SimulationState perfect_core(int inner_species, double p0, int K) {
   return s;
 }
 
+// The same particles in another storage order (ids go with them).
+SimulationState permuted(const SimulationState& s, uint64_t seed) {
+  SimulationState p = s;
+  Rng rng(seed);
+  for (std::size_t i = p.size() - 1; i > 0; --i) {
+    const std::size_t j = rng.next() % (i + 1);
+    std::swap(p.id[i], p.id[j]);
+    std::swap(p.species[i], p.species[j]);
+    std::swap(p.radius[i], p.radius[j]);
+    std::swap(p.position[i], p.position[j]);
+  }
+  return p;
+}
+
 double small_share(const SimulationState& s) {
   double small = 0.0, all = 0.0;
   for (std::size_t i = 0; i < s.size(); ++i) {
@@ -124,28 +138,6 @@ TEST(Orientation, SchemaOneNormalisationReadsAPerfectSmallCoreLow) {
   const SegregationProfile prof = segregation_profile(s, kR, 0.005, one_slice(6));
   EXPECT_NEAR(prof.q[0], 1.0, 1e-12);
   EXPECT_NEAR(prof.q_v1[0], 0.84, 0.02);  // discrete rings: p0 = 0.3 to within 2 %
-}
-
-TEST(Orientation, QStaysInTheUnitIntervalAndNeverBelowSchemaOne) {
-  // Normalising by one of the two references instead of their maximum can only raise q.
-  Rng rng(11);
-  for (int trial = 0; trial < 300; ++trial) {
-    const int rings = 2 + static_cast<int>(rng.next() % 7);
-    SimulationState s;
-    for (int k = 0; k < rings; ++k) {
-      const double p_small = rng.uniform();
-      const int n = static_cast<int>(rng.next() % 60);
-      for (int j = 0; j < n; ++j) {
-        const int sp = rng.uniform() < p_small ? kSmall : kLarge;
-        add(s, sp, sp == kSmall ? kRs : kRl, at(kR / rings * (k + rng.uniform()), -kPi * rng.uniform(), 0.001));
-      }
-    }
-    const SegregationProfile prof = segregation_profile(s, kR, 0.005, one_slice(rings));
-    ASSERT_TRUE(prof.q[0] >= 0.0 && prof.q[0] <= 1.0) << trial;       // exact bounds
-    ASSERT_GE(prof.q[0], prof.q_v1[0]) << trial;                      // exact: the same Q, a smaller reference
-    ASSERT_TRUE(prof.q_floor[0] >= 0.0 && prof.q_floor[0] <= 1.0) << trial;
-    ASSERT_TRUE(prof.q_excess[0] >= 0.0 && prof.q_excess[0] <= 1.0) << trial;
-  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -231,17 +223,8 @@ TEST(NoiseFloor, TenStraysInFifteenHundredGiveNoExcessAndNoFront) {
 
 TEST(NoiseFloor, BitsDependOnSeedStepAndSliceOnlyNotOnParticleOrder) {
   const SimulationState s = random_slice(5, 1000, 771, -0.035, 0.07);
-  SimulationState permuted = s;
-  Rng rng(3);
-  for (std::size_t i = s.size() - 1; i > 0; --i) {
-    const std::size_t j = rng.next() % (i + 1);
-    std::swap(permuted.id[i], permuted.id[j]);
-    std::swap(permuted.species[i], permuted.species[j]);
-    std::swap(permuted.radius[i], permuted.radius[j]);
-    std::swap(permuted.position[i], permuted.position[j]);
-  }
   const SegregationProfile a = segregation_profile(s, kR, kL, SegregationParams{}, 9, 1234);
-  const SegregationProfile b = segregation_profile(permuted, kR, kL, SegregationParams{}, 9, 1234);
+  const SegregationProfile b = segregation_profile(permuted(s, 3), kR, kL, SegregationParams{}, 9, 1234);
   EXPECT_EQ(a.q, b.q);  // bitwise: every slice sum runs in id order
   EXPECT_EQ(a.q_floor, b.q_floor);
   EXPECT_EQ(a.q_floor_sd, b.q_floor_sd);
@@ -442,16 +425,9 @@ TEST(MixingIndex, ARadialCoreReadsHighInItsSlicesWhereverTheCoreSits) {
 
 TEST(MixingIndex, CountsAreIntegersSoTheResultDoesNotDependOnParticleOrder) {
   const SimulationState s = lattice([](const Vec3& x) { return x.x() + 0.3 * x.z() < 0.004; });
-  SimulationState permuted = s;
-  Rng rng(8);
-  for (std::size_t i = s.size() - 1; i > 0; --i) {
-    const std::size_t j = rng.next() % (i + 1);
-    std::swap(permuted.species[i], permuted.species[j]);
-    std::swap(permuted.position[i], permuted.position[j]);
-    std::swap(permuted.id[i], permuted.id[j]);
-  }
+  const SimulationState p = permuted(s, 8);
   const ContactStats a = contact_stats(s, contact_list(s, kR, kL), kR, kL, SegregationParams{});
-  const ContactStats b = contact_stats(permuted, contact_list(permuted, kR, kL), kR, kL, SegregationParams{});
+  const ContactStats b = contact_stats(p, contact_list(p, kR, kL), kR, kL, SegregationParams{});
   EXPECT_EQ(a.mixing_index_drum, b.mixing_index_drum);  // bitwise
   EXPECT_EQ(a.mixing_index_slices, b.mixing_index_slices);
   EXPECT_EQ(std::vector<double>(a.mixing_index), b.mixing_index);

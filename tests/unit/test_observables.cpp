@@ -221,7 +221,7 @@ TEST(Segregation, FewerThanMinimumOfOneSpeciesReadsZero) {
   EXPECT_NEAR(ten.q[0], 1.0, 1e-12);  // round-off only
 }
 
-TEST(Segregation, QStaysInTheUnitIntervalForRandomConfigurations) {
+TEST(Segregation, QStaysInTheUnitIntervalAndNeverBelowSchemaOneForRandomConfigurations) {
   // Random ring counts, per-ring species probabilities and ring numbers: structured and
   // unstructured slices alike.
   Rng rng(7);
@@ -239,8 +239,14 @@ TEST(Segregation, QStaysInTheUnitIntervalForRandomConfigurations) {
     }
     SegregationParams p = one_slice(rings);
     p.min_species_count = 1;
-    const double q = segregation_profile(s, kR, 0.01, p).q[0];
+    const SegregationProfile prof = segregation_profile(s, kR, 0.01, p);
+    const double q = prof.q[0];
     ASSERT_TRUE(q >= 0.0 && q <= 1.0) << "trial " << trial << " q = " << q;  // exact bounds
+    // Normalised by one of the two references (its own orientation) instead of their maximum
+    // (schema 1): never lower. The floor and the excess are in [0, 1] too.
+    ASSERT_GE(q, prof.q_v1[0]) << trial;  // exact: the same Q over a smaller or equal reference
+    ASSERT_TRUE(prof.q_floor[0] >= 0.0 && prof.q_floor[0] <= 1.0) << trial;
+    ASSERT_TRUE(prof.q_excess[0] >= 0.0 && prof.q_excess[0] <= 1.0) << trial;
   }
 }
 
