@@ -9,31 +9,16 @@
 #include <numbers>
 #include <vector>
 
+#include "drum_state_helpers.h"
 #include "observables.h"
 #include "rng.h"
 
 using namespace segwave;
+using namespace segwave::drum_test;
 
 namespace {
 
-constexpr double kR = 0.035;    // paper drum radius [m]
-constexpr double kL = 0.070;    // paper drum length [m]
-constexpr double kRs = 0.001;   // small radius [m]
-constexpr double kRl = 0.0015;  // large radius [m]
-constexpr double kPi = std::numbers::pi;
-
 double volume(double r) { return 4.0 / 3.0 * kPi * r * r * r; }
-
-void add(SimulationState& s, int species, double radius, const Vec3& x) {
-  s.id.push_back(static_cast<int32_t>(s.id.size()));
-  s.species.push_back(static_cast<uint8_t>(species));
-  s.radius.push_back(radius);
-  s.position.push_back(x);
-  s.velocity.push_back(Vec3::Zero());
-  s.omega.push_back(Vec3::Zero());
-}
-
-Vec3 at(double r_perp, double phi, double z) { return {r_perp * std::cos(phi), r_perp * std::sin(phi), z}; }
 
 // A random point of the lower half disc of radius `reach` (uniform in area), z in [z_lo, z_lo + w).
 Vec3 random_point(Rng& rng, double reach, double z_lo, double width) {
@@ -459,23 +444,6 @@ TEST(LargeShare, IsTheLargeShareOfTheSlicesParticleVolume) {
 // Free surface, bed height, flowing layer, interface width
 
 namespace {
-// A bed of both species filling the paper drum below the plane y = tan(angle) x + offset (every
-// sphere wholly below it and inside the drum): a random gas at about a packing's number density.
-SimulationState bed_below_plane(double angle_deg, double offset, uint64_t seed, int n_target = 12000) {
-  const double slope = std::tan(angle_deg * kPi / 180.0);
-  Rng rng(seed);
-  SimulationState s;
-  while (static_cast<int>(s.size()) < n_target) {
-    const int species = rng.uniform() < 0.77 ? kSmall : kLarge;
-    const double r = species == kSmall ? kRs : kRl;
-    const Vec3 x(kR * (2 * rng.uniform() - 1), kR * (2 * rng.uniform() - 1), 0.5 * kL * (2 * rng.uniform() - 1));
-    if (std::hypot(x.x(), x.y()) > kR - r || std::abs(x.z()) > 0.5 * kL - r) continue;
-    if (x.y() + r > slope * x.x() + offset) continue;
-    add(s, species, r, x);
-  }
-  return s;
-}
-
 // Depth of x below the plane y = slope x + offset, along its normal.
 double depth_below(const Vec3& x, double slope, double offset) {
   return (slope * x.x() + offset - x.y()) / std::sqrt(1.0 + slope * slope);
@@ -501,7 +469,7 @@ TEST(FreeSurface, BedHeightIsTheSurfaceHeightAtTheAxis) {
   // x = 0, at 0 and 30 degrees, above and below the axis.
   for (const double angle : {0.0, 30.0})
     for (const double offset : {-0.004, 0.0, 0.006}) {
-      const FreeSurface f = free_surface(bed_below_plane(angle, offset, 3), kR, kL);
+      const FreeSurface f = free_surface(tilted_bed(angle, offset, 3), kR, kL);
       EXPECT_NEAR(f.intercept, offset, 0.001) << angle << " " << offset;
       EXPECT_NEAR(std::atan(f.slope) * 180.0 / kPi, angle, 1.0);
     }
@@ -509,7 +477,7 @@ TEST(FreeSurface, BedHeightIsTheSurfaceHeightAtTheAxis) {
 
 TEST(FreeSurface, BedHeightMovesWithTheBed) {
   // Lifting every particle by 2 mm lifts the bed height by 2 mm (round-off of the sums only).
-  SimulationState s = bed_below_plane(25.0, -0.003, 5);
+  SimulationState s = tilted_bed(25.0, -0.003, 5);
   const double before = free_surface(s, kR, kL).intercept;
   for (Vec3& x : s.position) x.y() += 0.002;
   EXPECT_NEAR(free_surface(s, kR, kL).intercept, before + 0.002, 1e-12);
@@ -521,7 +489,7 @@ TEST(FlowingLayer, ThicknessIsTheDepthWhereTheDownslopeVelocityChangesSign) {
   // surface's small offset from the plane.
   for (const double angle : {20.0, 32.0})
     for (const double delta : {0.006, 0.011}) {
-      SimulationState s = bed_below_plane(angle, 0.0, 9);
+      SimulationState s = tilted_bed(angle, 0.0, 9);
       const double slope = std::tan(angle * kPi / 180.0);
       const FreeSurface f = free_surface(s, kR, kL);
       // Velocities relative to the fitted surface, so that the depths agree with the method's.
@@ -536,7 +504,7 @@ TEST(FlowingLayer, ThicknessIsTheDepthWhereTheDownslopeVelocityChangesSign) {
 TEST(FlowingLayer, RigidRotationHasNoLayerAndARestingBedNone) {
   // Solid-body rotation at 1.5 rad/s about the axis: the surface moves upslope on one side and
   // down on the other; at the column through the axis the top layer moves upslope: no layer.
-  SimulationState s = bed_below_plane(30.0, 0.0, 2);
+  SimulationState s = tilted_bed(30.0, 0.0, 2);
   const FreeSurface f = free_surface(s, kR, kL);
   for (std::size_t i = 0; i < s.size(); ++i) s.velocity[i] = 1.5 * Vec3(-s.position[i].y(), s.position[i].x(), 0.0);
   const FlowingLayer rigid = flowing_layer(s, kR, kL, f);

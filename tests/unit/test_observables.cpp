@@ -8,30 +8,15 @@
 #include <stdexcept>
 #include <vector>
 
+#include "drum_state_helpers.h"
 #include "observables.h"
 #include "rng.h"
 
 using namespace segwave;
+using namespace segwave::drum_test;
 
 namespace {
 
-constexpr double kR = 0.035;        // paper drum radius [m]
-constexpr double kL = 0.070;        // paper drum length [m]
-constexpr double kRs = 0.001;       // small radius [m]
-constexpr double kRl = 0.0015;      // large radius [m]
-constexpr double kPi = std::numbers::pi;
-
-void add(SimulationState& s, int species, double radius, const Vec3& x) {
-  s.id.push_back(static_cast<int32_t>(s.id.size()));
-  s.species.push_back(static_cast<uint8_t>(species));
-  s.radius.push_back(radius);
-  s.position.push_back(x);
-  s.velocity.push_back(Vec3::Zero());
-  s.omega.push_back(Vec3::Zero());
-}
-
-// A particle at distance r_perp from the axis, at polar angle phi in the x-y plane.
-Vec3 at(double r_perp, double phi, double z) { return {r_perp * std::cos(phi), r_perp * std::sin(phi), z}; }
 
 // Centre radius of ring k of `rings` in a drum of radius R.
 double ring_centre(int k, int rings, double R) { return (k + 0.5) * R / rings; }
@@ -68,25 +53,6 @@ SimulationState random_half_disc_slice(uint64_t seed, int n, int n_small, double
     const double r_perp = reach * std::sqrt(rng.uniform());  // uniform in area
     const double phi = -kPi * rng.uniform();                 // lower half
     add(s, species[i], r, at(r_perp, phi, z_lo + width * rng.uniform()));
-  }
-  return s;
-}
-
-// Bed of both species filling the drum below the plane y = tan(angle) x + offset (every sphere
-// wholly below it and inside the drum), at about a packing's number density; a random gas, not
-// a packing: the observable only sees positions.
-SimulationState tilted_bed(double angle_deg, double offset, uint64_t seed) {
-  const double slope = std::tan(angle_deg * kPi / 180.0);
-  Rng rng(seed);
-  SimulationState s;
-  const int n_target = 12000;  // ~0.6 solid fraction of half the drum for a 50/50 volume mixture
-  while (static_cast<int>(s.size()) < n_target) {
-    const int species = rng.uniform() < 0.77 ? kSmall : kLarge;  // equal volumes: 3.375 : 1 in number
-    const double r = species == kSmall ? kRs : kRl;
-    const Vec3 x(kR * (2 * rng.uniform() - 1), kR * (2 * rng.uniform() - 1), 0.5 * kL * (2 * rng.uniform() - 1));
-    if (std::hypot(x.x(), x.y()) > kR - r || std::abs(x.z()) > 0.5 * kL - r) continue;
-    if (x.y() + r > slope * x.x() + offset) continue;
-    add(s, species, r, x);
   }
   return s;
 }
