@@ -1,5 +1,6 @@
 add_executable(segwave_e2e_tests
   process.cpp
+  study_helpers.cpp
   test_worker_restart.cpp
   test_study.cpp
   test_bench.cpp

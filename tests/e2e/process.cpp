@@ -15,7 +15,8 @@ extern char** environ;
 
 namespace segwave::e2e {
 
-Child spawn(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env) {
+Child spawn(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env,
+            const SpawnOptions& options) {
   std::vector<std::string> envs;
   for (char** e = environ; *e; ++e) envs.emplace_back(*e);
   envs.insert(envs.end(), env.begin(), env.end());
@@ -27,6 +28,8 @@ Child spawn(const std::vector<std::string>& args, const std::string& log, const 
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error("fork failed");
   if (pid == 0) {
+    if (options.new_process_group) setpgid(0, 0);
+    if (options.ignore_sigchld) signal(SIGCHLD, SIG_IGN);
     const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     if (fd >= 0) {
       dup2(fd, 1);

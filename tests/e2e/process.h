@@ -12,9 +12,15 @@ struct Child {
   pid_t pid = -1;
 };
 
+struct SpawnOptions {
+  bool new_process_group = false;  // the child leads a process group of its own
+  bool ignore_sigchld = false;     // SIGCHLD ignored in the child (inherited across exec)
+};
+
 // Starts `args[0]` with `args`, stdout and stderr appended to `log`, with `env` added to the
 // environment ("NAME=value").
-Child spawn(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {});
+Child spawn(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {},
+            const SpawnOptions& options = {});
 
 // Waits for the child; returns its exit code, or 128 + signal if a signal ended it.
 int wait_exit(Child c);

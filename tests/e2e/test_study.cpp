@@ -15,6 +15,7 @@
 #include <sqlite3.h>
 
 #include "process.h"
+#include "study_helpers.h"
 #include "rng.h"
 
 using namespace segwave;
@@ -23,65 +24,12 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string slurp(const fs::path& p) { return e2e::slurp(p.string()); }
-
-// A fresh directory holding examples/tiny.toml, optionally edited.
-fs::path study_dir(const std::string& name, const std::string& from = "", const std::string& to = "") {
-  const fs::path d = fs::path(SEGWAVE_TEST_TMP) / "study" / (name + "-" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  std::string text = slurp(fs::path(SEGWAVE_SOURCE_DIR) / "examples" / "tiny.toml");
-  if (!from.empty()) {
-    const auto at = text.find(from);
-    if (at == std::string::npos) throw std::runtime_error("tiny.toml has no \"" + from + "\"");
-    text.replace(at, from.size(), to);
-  }
-  std::ofstream(d / "tiny.toml") << text;
-  return d;
-}
-
-int study(const fs::path& dir, const std::vector<std::string>& args, const std::string& out = "study.out") {
-  std::vector<std::string> argv = {SEGWAVE_STUDY_BINARY};
-  argv.insert(argv.end(), args.begin(), args.end());
-  fs::remove(dir / out);
-  return e2e::wait_exit(e2e::spawn(argv, (dir / out).string()));
-}
-
-// Every query output of the finished study, concatenated.
-std::string all_queries(const fs::path& dir) {
-  const std::string sweep = (dir / "tiny.toml").string();
-  std::string out;
-  for (const std::vector<std::string>& q :
-       {std::vector<std::string>{"query", "fig2", sweep, "--format", "csv"},
-        {"query", "front", sweep, "--ratio", "0.5", "--format", "csv"},
-        {"query", "front", sweep, "--ratio", "2", "--format", "csv"},
-        {"query", "profile", sweep, "--ratio", "0.5", "--format", "csv"},
-        {"query", "profile", sweep, "--ratio", "2", "--format", "json"},
-        {"query", "samples", sweep, "--ratio", "1", "--format", "csv"}}) {
-    EXPECT_EQ(study(dir, q, "query.out"), 0) << slurp(dir / "query.out");
-    out += slurp(dir / "query.out");
-  }
-  return out;
-}
-
-struct Reference {
-  fs::path dir;
-  std::string queries;
-  double wall_seconds = 0;
-};
-
-const Reference& reference() {
-  static Reference r = [] {
-    Reference ref;
-    ref.dir = study_dir("reference");
-    const auto t0 = std::chrono::steady_clock::now();
-    const int code = study(ref.dir, {"run", (ref.dir / "tiny.toml").string()});
-    ref.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (code != 0) throw std::runtime_error("reference study failed: " + slurp(ref.dir / "study.out"));
-    ref.queries = all_queries(ref.dir);
-    return ref;
-  }();
-  return r;
-}
+using e2e::all_queries;
+using e2e::find_worker;
+using e2e::reference;
+using e2e::Reference;
+using e2e::study;
+using e2e::study_dir;
 
 }  // namespace
 
@@ -205,19 +153,6 @@ TEST(Study, AFailingRunKeepsItsErrorAndTheOthersStillRun) {
   EXPECT_EQ(std::distance(std::sregex_iterator(status.begin(), status.end(), failed), std::sregex_iterator()), 3)
       << status;
   EXPECT_NE(status.find("blew up"), std::string::npos) << status;
-}
-
-// Pid of a running `study worker` process whose command line names `dir`; -1 if none.
-pid_t find_worker(const fs::path& dir) {
-  for (const auto& e : fs::directory_iterator("/proc")) {
-    const std::string name = e.path().filename().string();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::string cmd = slurp(e.path() / "cmdline");
-    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
-    if (cmd.find(" worker ") != std::string::npos && cmd.find(dir.string()) != std::string::npos)
-      return static_cast<pid_t>(std::stol(name));
-  }
-  return -1;
 }
 
 TEST(Study, AWorkerKilledBehindTheManagersBackIsResumed) {
