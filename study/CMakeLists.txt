@@ -5,6 +5,7 @@ add_library(segwave_study
   cmd_bench.cpp
   cmd_worker.cpp
   worker.cpp
+  progress.cpp
   sweep.cpp
   run_dir.cpp
   catalogue.cpp

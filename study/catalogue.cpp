@@ -1,5 +1,6 @@
 #include "catalogue.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -7,6 +8,7 @@
 
 #include "database.h"
 #include "format.h"
+#include "progress.h"
 #include "version.h"
 
 namespace segwave {
@@ -35,14 +37,10 @@ Catalogue::Catalogue(const Sweep& sweep, bool create)
   const fs::path out = sweep.output_dir;
   const fs::path file = db::Database::file_in(out);
   if (create) {
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    if (ec || ::access(out.c_str(), W_OK) != 0)
-      throw std::invalid_argument(sweep.file.string() + ": [study] output = " + out.string() +
-                                  ": cannot create or write this directory (" +
-                                  (ec ? ec.message() : std::string("permission denied")) + ")");
+    prepare_output(sweep);
     // The database first: one of a newer schema is refused before anything else is created.
     db_ = std::make_unique<db::Database>(file, db::OpenMode::read_write);
+    remember_file();
     fs::create_directories(out / "runs");
   } else {
     if (!fs::exists(file))
@@ -53,6 +51,37 @@ Catalogue::Catalogue(const Sweep& sweep, bool create)
 }
 
 Catalogue::~Catalogue() = default;
+
+void Catalogue::prepare_output(const Sweep& sweep) {
+  const fs::path out = sweep.output_dir;
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec || ::access(out.c_str(), W_OK) != 0)
+    throw std::invalid_argument(sweep.file.string() + ": [study] output = " + out.string() +
+                                ": cannot create or write this directory (" +
+                                (ec ? ec.message() : std::string("permission denied")) + ")");
+}
+
+void Catalogue::remember_file() {
+  struct stat st {};
+  opened_ = ::stat(db_->path().c_str(), &st) == 0 ? std::pair<uint64_t, uint64_t>(st.st_dev, st.st_ino)
+                                                  : std::pair<uint64_t, uint64_t>(0, 0);
+}
+
+bool Catalogue::file_replaced() const {
+  struct stat st {};
+  if (::stat(db_->path().c_str(), &st) != 0) return true;
+  return std::pair<uint64_t, uint64_t>(st.st_dev, st.st_ino) != opened_;
+}
+
+void Catalogue::reopen() {
+  const fs::path file = db_->path();
+  db_.reset();  // closes the old connection (and its write-ahead log) first
+  db_ = std::make_unique<db::Database>(file, db::OpenMode::read_write);
+  remember_file();
+  record_study();
+  for (std::size_t k = 0; k < sweep_.runs.size(); ++k) ingest(k);
+}
 
 fs::path Catalogue::run_dir(std::size_t run) const { return sweep_.output_dir / "runs" / sweep_.runs[run].key; }
 
@@ -75,13 +104,7 @@ db::RunRow Catalogue::row(std::size_t k, const RunDirStatus& dir) const {
     r.step = dir.newest->step;
     r.time = dir.newest->time;
   }
-  const auto progress = read_progress(run_dir(k));
-  if (auto it = progress.find("particle_steps_per_s"); it != progress.end()) {
-    try {
-      r.particle_steps_per_s = std::stod(it->second);
-    } catch (const std::exception&) {
-    }
-  }
+  if (const auto progress = read_progress(run_dir(k))) r.particle_steps_per_s = progress->particle_steps_per_s;
   r.engine_version = engine_version();
   r.git_commit = engine_git_commit();
   r.host = host_name();

@@ -3,9 +3,11 @@
 // queries read.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "records.h"
@@ -35,6 +37,16 @@ class Catalogue {
   Catalogue(const Sweep& sweep, bool create);
   ~Catalogue();
 
+  // Creates the output directory, refusing one that cannot be written (std::invalid_argument).
+  // Called before the study lock is taken, so that the database is opened only under the lock.
+  static void prepare_output(const Sweep& sweep);
+
+  // Whether <output>/results.sqlite is no longer the file this catalogue opened (deleted or
+  // replaced under a running manager); reopen() then opens (or creates) the file now there and
+  // ingests every run again from the run directories.
+  bool file_replaced() const;
+  void reopen();
+
   std::filesystem::path run_dir(std::size_t run) const;
   void record_study();
   // Reads the run directory and replaces the run's rows (status, progress, observations,
@@ -50,11 +62,13 @@ class Catalogue {
 
  private:
   db::RunRow row(std::size_t run, const RunDirStatus& dir) const;
+  void remember_file();
 
   const Sweep& sweep_;
   std::unique_ptr<db::Database> db_;
   std::vector<RunStatus> status_;
   std::vector<std::string> error_;
+  std::pair<uint64_t, uint64_t> opened_{0, 0};  // device and inode of the opened database file
 };
 
 }  // namespace segwave

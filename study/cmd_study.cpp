@@ -25,6 +25,9 @@ int cmd_run(const std::vector<std::string>& args) {
       ("threads,t", po::value(&o.threads)->default_value(0), "OpenMP threads per run (0 = the sweep's [study] threads)")
       ("max-retries", po::value(&o.max_retries)->default_value(o.max_retries),
        "restarts of a worker that died without an answer")
+      ("stop-timeout", po::value(&o.stop_timeout)->default_value(o.stop_timeout),
+       "after SIGINT / SIGTERM, kill the workers that have not checkpointed within this many seconds "
+       "(0 = wait for them; a second ^C or SIGQUIT kills them at once)")
       ("allow-version-change", po::bool_switch(&o.allow_version_change),
        "resume runs checkpointed by another engine version");
   po::variables_map vm;

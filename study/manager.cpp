@@ -12,6 +12,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -20,11 +21,14 @@
 #include <vector>
 
 #include "catalogue.h"
+#include "progress.h"
 #include "cli_util.h"
 #include "run_dir.h"
 #include "sweep.h"
 #include "version.h"
 #include "worker.h"
+
+extern char** environ;
 
 namespace segwave {
 
@@ -32,12 +36,51 @@ namespace fs = std::filesystem;
 
 namespace {
 
-volatile std::sig_atomic_t g_signal = 0;
-volatile std::sig_atomic_t g_signal_count = 0;
+volatile std::sig_atomic_t g_signal = 0;      // the first stop signal (0 = none)
+volatile std::sig_atomic_t g_interrupts = 0;  // SIGINTs received
+volatile std::sig_atomic_t g_quit = 0;        // SIGQUIT received
 
+// SIGTERM, any number of times, and a first SIGINT: every worker checkpoints and stops. A second
+// SIGINT or a SIGQUIT: the workers are killed at once (what they did since their last checkpoint
+// is lost; nothing is damaged).
 extern "C" void on_manager_signal(int sig) {
-  g_signal = sig;
-  g_signal_count = g_signal_count + 1;
+  if (sig == SIGQUIT) g_quit = 1;
+  if (sig == SIGINT) g_interrupts = g_interrupts + 1;
+  if (g_signal == 0) g_signal = sig;
+}
+
+void install_manager_signals() {
+  g_signal = 0;
+  g_interrupts = 0;
+  g_quit = 0;
+  struct sigaction sa {};
+  sa.sa_handler = on_manager_signal;
+  sigemptyset(&sa.sa_mask);
+  for (int sig : {SIGINT, SIGTERM, SIGQUIT}) sigaction(sig, &sa, nullptr);
+  // Whoever started us may have ignored SIGCHLD (then finished workers are reaped by the kernel
+  // and waitpid never reports them) or blocked the stop signals: undo both.
+  signal(SIGCHLD, SIG_DFL);
+  sigset_t unblock;
+  sigemptyset(&unblock);
+  for (int sig : {SIGINT, SIGTERM, SIGQUIT, SIGCHLD}) sigaddset(&unblock, sig);
+  sigprocmask(SIG_UNBLOCK, &unblock, nullptr);
+}
+
+bool force_stop() { return g_quit != 0 || g_interrupts >= 2; }
+
+const char* signal_name(int sig) {
+  switch (sig) {
+    case SIGINT: return "SIGINT";
+    case SIGTERM: return "SIGTERM";
+    case SIGKILL: return "SIGKILL";
+    case SIGQUIT: return "SIGQUIT";
+    case SIGUSR1: return "SIGUSR1";
+    case SIGSEGV: return "SIGSEGV";
+    case SIGABRT: return "SIGABRT";
+    case SIGBUS: return "SIGBUS";
+    case SIGFPE: return "SIGFPE";
+  }
+  return "signal";
 }
 
 // One manager per study: an flock on <output>/study.lock. The kernel drops it when the holder
@@ -68,22 +111,46 @@ class StudyLock {
   int fd_ = -1;
 };
 
-std::string self_exe() {
-  std::error_code ec;
-  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) throw std::runtime_error("cannot find the study executable (/proc/self/exe)");
-  return p.string();
-}
+// The executable this manager runs, opened once at start: workers are started from this open
+// file (fexecve), so that a rebuild that replaces the file at its path while the study runs
+// cannot make later workers another build. (A path read from /proc/self/exe at start names the
+// new file after a replace; the open descriptor keeps the old one.)
+class SelfExecutable {
+ public:
+  SelfExecutable() {
+    std::error_code ec;
+    const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+    path_ = ec ? std::string("study") : p.string();
+    fd_ = ::open("/proc/self/exe", O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) throw std::runtime_error("cannot open the study executable (/proc/self/exe): " + std::string(std::strerror(errno)));
+  }
+  ~SelfExecutable() { ::close(fd_); }
+  SelfExecutable(const SelfExecutable&) = delete;
+  SelfExecutable& operator=(const SelfExecutable&) = delete;
+  int fd() const { return fd_; }
+  const std::string& path() const { return path_; }  // for argv[0] and messages only
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+};
 
 struct Worker {
   pid_t pid = -1;
   std::size_t run = 0;      // index into the sweep's runs
   bool stop_sent = false;
+  uintmax_t log_offset = 0; // size of worker.log when this attempt started
 };
 
-pid_t spawn_worker(const std::string& exe, const fs::path& run_dir, const Sweep& sweep, int threads,
+uintmax_t file_size_or_zero(const fs::path& p) {
+  std::error_code ec;
+  const uintmax_t n = fs::file_size(p, ec);
+  return ec ? 0 : n;
+}
+
+pid_t spawn_worker(const SelfExecutable& exe, const fs::path& run_dir, const Sweep& sweep, int threads,
                    bool allow_version_change) {
-  std::vector<std::string> args = {exe,
+  std::vector<std::string> args = {exe.path(),
                                    "worker",
                                    run_dir.string(),
                                    "--duration",
@@ -121,27 +188,72 @@ pid_t spawn_worker(const std::string& exe, const fs::path& run_dir, const Sweep&
     }
     const int devnull = ::open("/dev/null", O_RDONLY);
     if (devnull >= 0) dup2(devnull, 0);
-    execv(argv[0], argv.data());
+    fexecve(exe.fd(), argv.data(), environ);
     _exit(127);
   }
   return pid;
 }
 
-std::string last_line(const fs::path& file) {
+// Why the current attempt of a worker failed: the last error line the worker printed into
+// worker.log since `offset` (the log is appended across attempts; an older error is not this
+// one's), else how it ended.
+std::string failure_reason(const fs::path& log, uintmax_t offset, int status) {
   std::string text;
-  try {
-    text = read_text_file(file);
-  } catch (const std::exception&) {
-    return "";
+  {
+    std::ifstream in(log, std::ios::binary);
+    const uintmax_t size = file_size_or_zero(log);
+    constexpr uintmax_t kTail = 64 * 1024;
+    const uintmax_t from = std::max(offset, size > kTail ? size - kTail : 0);
+    if (in && size > from) {
+      in.seekg(static_cast<std::streamoff>(from));
+      text.resize(static_cast<std::size_t>(size - from));
+      in.read(text.data(), static_cast<std::streamsize>(text.size()));
+      text.resize(static_cast<std::size_t>(in.gcount()));
+    }
   }
-  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
-  const auto nl = text.rfind('\n');
-  return nl == std::string::npos ? text : text.substr(nl + 1);
+  std::string last, last_error;
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+    if (line.empty()) continue;
+    last = line;
+    if (line.rfind("study worker: ", 0) == 0) last_error = line;
+  }
+  if (!last_error.empty()) return last_error;
+  if (!last.empty()) return last;
+  if (WIFSIGNALED(status))
+    return "worker killed by signal " + std::to_string(WTERMSIG(status)) + " (" + signal_name(WTERMSIG(status)) + ")";
+  return "worker exited with code " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+}
+
+std::string sig_digits(double v, int digits) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
 }
 
 const char* status_name(RunStatus s) { return db::run_status_name(s); }
 
 }  // namespace
+
+// One line of the live display for a run whose worker is active, from its progress.txt.
+std::string progress_line(const RunSpec& run, double duration, const fs::path& run_dir) {
+  std::string why;
+  const std::optional<Progress> p = read_progress(run_dir, &why);
+  char head[96], line[256];
+  std::snprintf(head, sizeof head, "  ratio %-6g replica %d  ", run.density_ratio, run.replica);
+  if (!p) return head + (why.empty() ? std::string("starting") : "progress unreadable (" + why + ")") + "\n";
+  if (p->phase == Phase::placing) return head + std::string("placing the particles\n");
+  if (p->phase == Phase::settling) {
+    std::snprintf(line, sizeof line, "settling: %.3f s simulated, criterion %.3g (settled below %.3g)\n",
+                  p->settle_time, p->settle_value, p->settle_threshold);
+    return head + std::string(line);
+  }
+  const std::string speed = std::isfinite(p->particle_steps_per_s) ? sig_digits(p->particle_steps_per_s, 4) : "?";
+  std::snprintf(line, sizeof line, "t = %8.3f / %g s  %s particle-steps/s  ETA %s\n", p->time, duration, speed.c_str(),
+                std::isfinite(p->eta_s) ? format_duration(p->eta_s).c_str() : "?");
+  return head + std::string(line);
+}
 
 int run_study(const ManagerOptions& o) {
   const Sweep sweep = load_sweep(o.sweep_file);
@@ -149,16 +261,21 @@ int run_study(const ManagerOptions& o) {
   const int threads = o.threads > 0 ? o.threads : sweep.threads;
   if (jobs < 1) throw std::invalid_argument("--jobs = " + std::to_string(jobs) + ": must be >= 1");
   if (threads < 1) throw std::invalid_argument("--threads = " + std::to_string(threads) + ": must be >= 1");
+  if (!(o.stop_timeout >= 0) || !std::isfinite(o.stop_timeout))
+    throw std::invalid_argument("--stop-timeout = " + sig_digits(o.stop_timeout, 6) + ": must be >= 0 [s] (0 = none)");
 
-  Catalogue cat(sweep, /*create=*/true);  // checks the output directory and the database first
+  // The lock first: a second manager is refused before it touches the database (opening it
+  // could create it, migrate it, or reset the write-ahead log of the one that runs).
+  Catalogue::prepare_output(sweep);
   StudyLock lock(sweep.output_dir);
+  Catalogue cat(sweep, /*create=*/true);
   cat.record_study();
+  install_manager_signals();
 
-  const std::string exe = self_exe();
+  const SelfExecutable exe;
   const std::size_t n_runs = sweep.runs.size();
   std::vector<RunStatus> status(n_runs, RunStatus::pending);
   std::vector<int> retries(n_runs, 0);
-  std::vector<std::string> errors(n_runs);
   for (std::size_t k = 0; k < n_runs; ++k) {
     const fs::path dir = cat.run_dir(k);
     prepare_run_dir(dir, sweep.runs[k].params);
@@ -171,21 +288,13 @@ int run_study(const ManagerOptions& o) {
     }
   }
 
-  g_signal = 0;
-  g_signal_count = 0;
-  struct sigaction sa {};
-  sa.sa_handler = on_manager_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-
   const bool tty = isatty(STDOUT_FILENO);
   std::vector<Worker> workers;
   std::size_t next = 0;
   const auto t0 = std::chrono::steady_clock::now();
   const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  double last_report = -1e9, last_ingest = 0;
-  int shown_lines = 0;
+  double last_report = -1e9, last_ingest = 0, last_db_check = 0, stop_requested_at = -1;
+  int shown_lines = 0, outside_stops = 0;
 
   const auto report = [&](bool force) {
     const double now = elapsed();
@@ -198,17 +307,7 @@ int run_study(const ManagerOptions& o) {
         << counts[static_cast<int>(RunStatus::running)] << " running, "
         << counts[static_cast<int>(RunStatus::pending)] + counts[static_cast<int>(RunStatus::interrupted)]
         << " pending, " << counts[static_cast<int>(RunStatus::failed)] << " failed  (" << format_duration(now) << ")\n";
-    for (const Worker& w : workers) {
-      const auto p = read_progress(cat.run_dir(w.run));
-      const auto get = [&](const char* k) { auto it = p.find(k); return it == p.end() ? std::string("?") : it->second; };
-      char line[256];
-      const double t = p.count("time") ? std::stod(p.at("time")) : 0.0;
-      const double eta = p.count("eta_s") ? std::stod(p.at("eta_s")) : -1.0;
-      std::snprintf(line, sizeof line, "  ratio %-6g replica %d  t = %8.3f / %g s  %s particle-steps/s  ETA %s\n",
-                    sweep.runs[w.run].density_ratio, sweep.runs[w.run].replica, t, sweep.run.duration,
-                    get("particle_steps_per_s").c_str(), eta >= 0 ? format_duration(eta).c_str() : "?");
-      out << line;
-    }
+    for (const Worker& w : workers) out << progress_line(sweep.runs[w.run], sweep.run.duration, cat.run_dir(w.run));
     const std::string text = out.str();
     if (tty) {
       for (int k = 0; k < shown_lines; ++k) std::fputs("\x1b[1A\x1b[2K", stdout);
@@ -232,12 +331,21 @@ int run_study(const ManagerOptions& o) {
                   sweep.runs[k].density_ratio, sweep.runs[k].replica);
     return std::string(buf);
   };
+  const auto start = [&](std::size_t k) {
+    const uintmax_t offset = file_size_or_zero(cat.run_dir(k) / kWorkerLogFile);
+    const pid_t pid = spawn_worker(exe, cat.run_dir(k), sweep, threads, o.allow_version_change);
+    workers.push_back({pid, k, false, offset});
+  };
+  const auto stopping = [&] { return g_signal != 0; };
 
   while (true) {
-    // Signals: the first asks every worker to checkpoint and stop; the second kills them.
-    if (g_signal_count >= 2) {
+    // Signals: a stop asks every worker to checkpoint and stop, once; a forced stop (a second
+    // SIGINT, SIGQUIT, or --stop-timeout passed) kills them.
+    if (stopping() && stop_requested_at < 0) stop_requested_at = elapsed();
+    const bool timed_out = stopping() && o.stop_timeout > 0 && elapsed() - stop_requested_at > o.stop_timeout;
+    if (stopping() && (force_stop() || timed_out)) {
       for (Worker& w : workers) kill(w.pid, SIGKILL);
-    } else if (g_signal_count == 1) {
+    } else if (stopping()) {
       for (Worker& w : workers)
         if (!w.stop_sent) {
           kill(w.pid, SIGTERM);
@@ -245,13 +353,12 @@ int run_study(const ManagerOptions& o) {
         }
     }
     // Start workers while there is room.
-    while (g_signal_count == 0 && workers.size() < static_cast<std::size_t>(jobs) && next < n_runs) {
+    while (!stopping() && workers.size() < static_cast<std::size_t>(jobs) && next < n_runs) {
       if (status[next] == RunStatus::done) {
         ++next;
         continue;
       }
-      const pid_t pid = spawn_worker(exe, cat.run_dir(next), sweep, threads, o.allow_version_change);
-      workers.push_back({pid, next, false});
+      start(next);
       status[next] = RunStatus::running;
       cat.set_status(next, RunStatus::running, "");
       event("started " + describe(next));
@@ -263,36 +370,75 @@ int run_study(const ManagerOptions& o) {
     for (std::size_t w = 0; w < workers.size();) {
       int st = 0;
       const pid_t r = waitpid(workers[w].pid, &st, WNOHANG);
-      if (r != workers[w].pid) {
+      if (r == 0 || (r < 0 && errno == EINTR)) {
         ++w;
         continue;
       }
-      const std::size_t k = workers[w].run;
+      const Worker ended = workers[w];
+      const std::size_t k = ended.run;
       workers.erase(workers.begin() + static_cast<std::ptrdiff_t>(w));
       const RunDirStatus rs = cat.ingest(k);
+      if (r < 0) {
+        // ECHILD: someone else reaped it (SIGCHLD ignored by a parent before us, or a library);
+        // its exit status is lost. The run directory tells what it reached.
+        if (rs.done) {
+          status[k] = RunStatus::done;
+          cat.set_status(k, RunStatus::done, "");
+          event("done " + describe(k));
+        } else if (!stopping() && retries[k] < o.max_retries) {
+          ++retries[k];
+          event("worker of " + describe(k) + " ended without an exit status (reaped elsewhere); resuming it (" +
+                std::to_string(retries[k]) + "/" + std::to_string(o.max_retries) + ")");
+          start(k);
+        } else {
+          status[k] = RunStatus::interrupted;
+          cat.set_status(k, RunStatus::interrupted, "");
+        }
+        continue;
+      }
       const int code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+      // A worker that answered a stop signal exits 128 + that signal after its checkpoint.
+      const bool answered_stop =
+          WIFEXITED(st) && (code == 128 + SIGTERM || code == 128 + SIGINT || code == 128 + SIGUSR1);
       if (code == 0 && rs.done) {
         status[k] = RunStatus::done;
         cat.set_status(k, RunStatus::done, "");
         event("done " + describe(k));
-      } else if (g_signal_count > 0) {
+      } else if (stopping()) {
         status[k] = RunStatus::interrupted;
         cat.set_status(k, RunStatus::interrupted, "");
+      } else if (answered_stop) {
+        // Stopped by a signal the manager did not send (an administrator, the OOM guard, a
+        // service manager): it checkpointed; the next `study run` continues it.
+        ++outside_stops;
+        status[k] = RunStatus::interrupted;
+        cat.set_status(k, RunStatus::interrupted, "");
+        event("worker of " + describe(k) + " was stopped from outside (" + signal_name(code - 128) +
+              ") and checkpointed: interrupted; `study run` again continues it");
       } else if (WIFSIGNALED(st) && retries[k] < o.max_retries) {
         // Died without an answer (killed, crashed): resume it from its newest checkpoint.
         ++retries[k];
         event("worker of " + describe(k) + " died (signal " + std::to_string(WTERMSIG(st)) + "); resuming it (" +
               std::to_string(retries[k]) + "/" + std::to_string(o.max_retries) + ")");
-        const pid_t pid = spawn_worker(exe, cat.run_dir(k), sweep, threads, o.allow_version_change);
-        workers.push_back({pid, k, false});
+        start(k);
       } else {
-        std::string why = last_line(cat.run_dir(k) / kWorkerLogFile);
-        if (why.empty()) why = "worker exited with code " + std::to_string(code);
+        const std::string why = failure_reason(cat.run_dir(k) / kWorkerLogFile, ended.log_offset, st);
         status[k] = RunStatus::failed;
-        errors[k] = why;
         write_file_atomic(cat.run_dir(k) / kFailedFile, why + "\n");
         cat.set_status(k, RunStatus::failed, why);
         event("FAILED " + describe(k) + ": " + why);
+      }
+    }
+    // The database under us deleted or replaced: it is a catalogue of the run directories, so
+    // open the file now there (or a new one) and ingest everything again.
+    if (elapsed() - last_db_check > 1.0) {
+      last_db_check = elapsed();
+      if (cat.file_replaced()) {
+        cat.reopen();
+        for (std::size_t k = 0; k < n_runs; ++k)
+          if (status[k] != RunStatus::pending) cat.set_status(k, status[k], "");
+        event("warning: " + (sweep.output_dir / "results.sqlite").string() +
+              " was deleted or replaced while this manager ran; rebuilt it from the run directories");
       }
     }
     // Keep the catalogue current (progress, q(t, z) so far) for `study status` and queries.
@@ -308,17 +454,24 @@ int run_study(const ManagerOptions& o) {
   for (std::size_t k = 0; k < n_runs; ++k)
     if (status[k] == RunStatus::pending || status[k] == RunStatus::running) {
       status[k] = RunStatus::interrupted;
-      cat.set_status(k, g_signal_count > 0 ? RunStatus::interrupted : RunStatus::pending, "");
+      cat.set_status(k, stopping() ? RunStatus::interrupted : RunStatus::pending, "");
     }
   report(true);
   if (g_signal != 0) {
-    std::printf("interrupted: every worker checkpointed; `study run %s` continues.\n", o.sweep_file.c_str());
+    if (force_stop() || (o.stop_timeout > 0 && elapsed() - stop_requested_at > o.stop_timeout))
+      std::printf("stopped: workers killed (%s); each run continues from its last checkpoint: `study run %s`.\n",
+                  force_stop() ? (g_quit ? "SIGQUIT" : "second SIGINT") : "--stop-timeout", o.sweep_file.c_str());
+    else
+      std::printf("interrupted: every worker checkpointed; `study run %s` continues.\n", o.sweep_file.c_str());
     return 128 + g_signal;
   }
   int failed = 0;
   for (RunStatus s : status) failed += s == RunStatus::failed;
-  if (failed > 0) {
-    std::printf("%d run(s) failed; see `study status %s`.\n", failed, o.sweep_file.c_str());
+  if (failed > 0 || outside_stops > 0) {
+    if (failed > 0) std::printf("%d run(s) failed; see `study status %s`.\n", failed, o.sweep_file.c_str());
+    if (outside_stops > 0)
+      std::printf("%d run(s) stopped from outside; `study run %s` continues them.\n", outside_stops,
+                  o.sweep_file.c_str());
     return 1;
   }
   std::printf("all %zu runs done: `study query fig2 %s`\n", n_runs, o.sweep_file.c_str());

@@ -13,9 +13,11 @@ struct ManagerOptions {
   int threads = 0;                   // 0 = the sweep file's [study] threads
   bool allow_version_change = false;
   int max_retries = 3;               // restarts of a worker that died without an answer
+  double stop_timeout = 0;           // after a stop request, kill the workers after this many s (0 = never)
 };
 
-// Exit code: 0 all runs done, 1 some failed, 130 / 143 after SIGINT / SIGTERM. Throws
+// Exit code: 0 all runs done, 1 some failed or stopped from outside, 128 + signal after a
+// SIGINT / SIGTERM / SIGQUIT to the manager. Throws
 // SweepError / std::invalid_argument / DatabaseError for bad input (exit 2, nothing touched).
 int run_study(const ManagerOptions& options);
 

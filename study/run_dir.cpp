@@ -60,17 +60,6 @@ std::string read_text_file(const std::filesystem::path& path) {
   return ss.str();
 }
 
-std::map<std::string, std::string> read_progress(const std::filesystem::path& run_dir) {
-  std::map<std::string, std::string> kv;
-  std::ifstream in(run_dir / kProgressFile);
-  std::string line;
-  while (std::getline(in, line)) {
-    const auto eq = line.find(" = ");
-    if (eq != std::string::npos) kv[line.substr(0, eq)] = line.substr(eq + 3);
-  }
-  return kv;
-}
-
 void prepare_run_dir(const std::filesystem::path& run_dir, const SimulationParams& params) {
   const std::filesystem::path file = run_dir / kParamsFile;
   const std::string text = canonical_text(params);

@@ -1,20 +1,39 @@
-// A run directory, <output>/runs/<run key>/: the truth about one run. The worker writes
-// params.txt (once), checkpoints, progress.txt and run.log; the manager adds failed.txt when a
-// run fails and worker.log (the worker's own output).
+// A run directory, <output>/runs/<run key>/: the truth about one run. The manager writes
+// params.txt (once); the worker writes checkpoints, progress.txt (progress.h), run.log and, when
+// it fails with an error, failed.txt; the executor appends the worker's own output to
+// worker.log and writes failed.txt for a worker that died without one.
 #pragma once
 
 #include <filesystem>
-#include <map>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "params.h"
+#include "worker.h"
 #include "state.h"
 
 namespace segwave {
 
 inline constexpr const char* kFailedFile = "failed.txt";
 inline constexpr const char* kWorkerLogFile = "worker.log";
+
+// The file names of one run directory, in one place.
+class RunDir {
+ public:
+  explicit RunDir(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  const std::filesystem::path& path() const { return dir_; }
+  std::filesystem::path params() const { return dir_ / kParamsFile; }
+  std::filesystem::path run_log() const { return dir_ / kLogFile; }
+  std::filesystem::path worker_log() const { return dir_ / kWorkerLogFile; }
+  std::filesystem::path progress() const { return dir_ / kProgressFile; }
+  std::filesystem::path failed() const { return dir_ / kFailedFile; }
+  std::filesystem::path snapshots() const { return dir_ / kSnapshotDir; }
+  std::filesystem::path lock() const { return dir_ / "worker.lock"; }
+
+ private:
+  std::filesystem::path dir_;
+};
 
 // Exclusive lock on <run_dir>/worker.lock held by the worker running the run, so that two
 // workers never advance the same run at once; blocks until the previous holder is gone (the
@@ -33,9 +52,6 @@ class RunLock {
 // Writes `text` to `path` atomically (temporary file in the same directory, fsync, rename).
 void write_file_atomic(const std::filesystem::path& path, const std::string& text);
 std::string read_text_file(const std::filesystem::path& path);
-
-// "key = value" lines of progress.txt; empty when absent or unreadable.
-std::map<std::string, std::string> read_progress(const std::filesystem::path& run_dir);
 
 // Creates the directory with its params.txt, or checks that an existing one holds exactly
 // these parameters (std::runtime_error naming the file otherwise).

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -13,6 +14,7 @@
 #include "checkpoint.h"
 #include "cli_util.h"
 #include "observations.h"
+#include "progress.h"
 #include "run_dir.h"
 #include "scene.h"
 #include "simulation.h"
@@ -23,21 +25,44 @@ namespace segwave {
 
 namespace {
 
-volatile std::sig_atomic_t g_signal = 0;
+volatile std::sig_atomic_t g_signal = 0;      // the first stop signal received (0 = none)
+volatile std::sig_atomic_t g_interrupts = 0;  // SIGINTs received
 
 // The most steps the run loop hands to the engine at once (about 0.2 s of the paper scene on
 // two cores): a signal is answered, and a wall-clock checkpoint written, that much later at most.
 constexpr int64_t kMaxChunk = 512;
 
-// First SIGINT / SIGTERM: remember it, the run loop checkpoints and returns. A second one
-// ends the process at once: checkpoints are written atomically, so nothing is damaged.
+// SIGTERM (any number of them: a process group or a whole cgroup may be signalled, and the
+// manager forwards its own), SIGUSR1 (Slurm's warning before a time limit) and a first SIGINT
+// ask for a checkpoint and a clean exit. A second SIGINT (^C ^C) ends the process at once;
+// SIGQUIT keeps its default action. Checkpoints are written atomically, so nothing is damaged.
 extern "C" void on_signal(int sig) {
-  if (g_signal != 0) {
-    std::signal(sig, SIG_DFL);
-    std::raise(sig);
+  if (sig == SIGINT) g_interrupts = g_interrupts + 1;
+  if (sig == SIGINT && g_interrupts > 1) {
+    std::signal(SIGINT, SIG_DFL);
+    std::raise(SIGINT);
     return;
   }
-  g_signal = sig;
+  if (g_signal == 0) g_signal = sig;
+}
+
+void install_signal_handlers() {
+  g_signal = 0;
+  g_interrupts = 0;
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  for (int sig : {SIGINT, SIGTERM, SIGUSR1}) sigaction(sig, &sa, nullptr);
+}
+
+const char* signal_label(int sig) {
+  switch (sig) {
+    case SIGINT: return "SIGINT";
+    case SIGTERM: return "SIGTERM";
+    case SIGUSR1: return "SIGUSR1";
+  }
+  return "a signal";
 }
 
 class RunLog {
@@ -62,20 +87,42 @@ std::string read_file(const std::filesystem::path& path) {
   return ss.str();
 }
 
-// Small text file replaced atomically (temporary + rename), so readers never see half of it.
-void write_progress(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << text;
-  }
-  std::filesystem::rename(tmp, path);
+double unix_time() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
+
+std::string host_name() {
+  char buf[256] = {};
+  return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");
+}
+
+// A resumed run continues under the build that wrote its checkpoint only: the same version, git
+// commit and build flags (another build may round differently: "same inputs, same bits" would no
+// longer hold across the resume), unless --allow-version-change.
+void check_same_build(const std::string& hash, const CheckpointInfo& written_by, bool allow, RunLog& log);
 
 std::string fmt(const char* f, double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, f, v);
   return buf;
+}
+
+void check_same_build(const std::string& hash, const CheckpointInfo& w, bool allow, RunLog& log) {
+  std::vector<std::string> differ;
+  if (w.engine_version != engine_version()) differ.push_back("version " + w.engine_version + " / " + engine_version());
+  if (w.git_commit != engine_git_commit()) differ.push_back("git commit " + w.git_commit + " / " + engine_git_commit());
+  if (w.build_flags != engine_build_flags())
+    differ.push_back("build flags \"" + w.build_flags + "\" / \"" + engine_build_flags() + "\"");
+  if (differ.empty()) return;
+  std::string what;
+  for (const auto& d : differ) what += (what.empty() ? "" : ", ") + d;
+  const std::string msg = "run " + hash + " was checkpointed by another build of segwave (checkpoint / this worker: " +
+                          what + ")";
+  if (!allow)
+    throw std::invalid_argument(msg + ": resuming under another build is refused, so that a run never mixes builds "
+                                "(--allow-version-change to resume anyway; the results may then differ in the last bits "
+                                "from a run under one build)");
+  log.line("warning: " + msg + "; resuming anyway (--allow-version-change)");
 }
 
 }  // namespace
@@ -100,9 +147,7 @@ int run_worker(const WorkerOptions& o) {
   RunLog log(o.run_dir / kLogFile);
   CheckpointStore store(o.run_dir, o.keep);
 
-  g_signal = 0;
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  install_signal_handlers();
 
   const auto wall0 = std::chrono::steady_clock::now();
   const auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
@@ -111,15 +156,7 @@ int run_worker(const WorkerOptions& o) {
   CheckpointInfo written_by;
   std::optional<SimulationState> resumed = store.load_newest(hash, warnings, &written_by);
   for (const auto& w : warnings) log.line("warning: " + w);
-  if (resumed && written_by.engine_version != engine_version()) {
-    const std::string msg = "run " + hash + " was checkpointed by segwave " + written_by.engine_version + " (" +
-                            written_by.git_commit + "), this is segwave " + engine_version() + " (" +
-                            engine_git_commit() + ")";
-    if (!o.allow_version_change)
-      throw std::invalid_argument(msg + ": resuming under another engine version is refused "
-                                  "(--allow-version-change to resume anyway; results may then differ in the last bits)");
-    log.line("warning: " + msg + "; resuming anyway (--allow-version-change)");
-  }
+  if (resumed) check_same_build(hash, written_by, o.allow_version_change, log);
   std::optional<Simulation> sim;
   // Snapshot j at step llround(j * interval / dt), like the samples; each one refreshes the XDMF.
   // Written before a checkpoint of the same step, so a resumed run has every snapshot up to its step.
@@ -162,21 +199,30 @@ int run_worker(const WorkerOptions& o) {
   const auto sample_step = [&](std::size_t j) { return std::llround(static_cast<double>(j) * sample_interval / dt); };
   const double n = static_cast<double>(sim->state().size());
 
+  Progress who;
+  who.pid = getpid();
+  who.host = host_name();
+  if (const char* job = std::getenv("SLURM_ARRAY_JOB_ID"))
+    if (const char* task = std::getenv("SLURM_ARRAY_TASK_ID")) who.slurm_task = std::string(job) + "_" + task;
   const int64_t start_step = sim->state().step;
   const double run_wall0 = wall();
   double last_ckpt_wall = run_wall0;
   double last_progress_wall = -1e9;
-  const auto progress = [&](const char* status) {
+  const auto progress = [&](Phase phase) {
     const SimulationState& s = sim->state();
     const double elapsed = wall() - run_wall0;
     const double rate = elapsed > 0 ? static_cast<double>(s.step - start_step) / elapsed : 0.0;
-    std::ostringstream p;
-    p << "status = " << status << "\nstep = " << s.step << "\ntotal_steps = " << total_steps << "\ntime = "
-      << fmt("%.9g", s.time) << "\nduration = " << fmt("%.9g", o.duration) << "\nparticle_steps_per_s = "
-      << fmt("%.4g", rate * n) << "\neta_s = "
-      << fmt("%.1f", rate > 0 ? static_cast<double>(total_steps - s.step) / rate : -1.0) << "\nsamples = "
-      << s.observations.samples() << "\n";
-    write_progress(o.run_dir / kProgressFile, p.str());
+    Progress p = who;
+    p.phase = phase;
+    p.step = s.step;
+    p.total_steps = total_steps;
+    p.time = s.time;
+    p.duration = o.duration;
+    p.particle_steps_per_s = rate * n;
+    p.eta_s = rate > 0 ? static_cast<double>(total_steps - s.step) / rate : Progress::kUnknown;
+    p.samples = static_cast<int64_t>(s.observations.samples());
+    p.updated = unix_time();
+    write_progress(o.run_dir, p);
   };
   const auto checkpoint = [&](const char* why) {
     const std::filesystem::path file = store.write(sim->state());
@@ -186,15 +232,15 @@ int run_worker(const WorkerOptions& o) {
   };
 
   if (sim->state().step >= total_steps) {
-    progress("done");
+    progress(Phase::done);
     log.line("already done at step " + std::to_string(sim->state().step));
     return 0;
   }
   while (sim->state().step < total_steps) {
     if (g_signal != 0) {
       const int sig = g_signal;
-      checkpoint(sig == SIGINT ? "interrupted: SIGINT" : "interrupted: SIGTERM");
-      progress("interrupted");
+      checkpoint((std::string("interrupted: ") + signal_label(sig)).c_str());
+      progress(Phase::interrupted);
       return 128 + sig;
     }
     // Up to the next step something is due at, in one call (faster with several threads),
@@ -212,12 +258,12 @@ int run_worker(const WorkerOptions& o) {
     const bool on_wall = o.checkpoint_wall > 0 && wall() - last_ckpt_wall >= o.checkpoint_wall;
     if ((on_interval || on_wall) && s.step < total_steps) checkpoint(on_interval ? "interval" : "wall clock");
     if (wall() - last_progress_wall >= 2.0) {
-      progress("running");
+      progress(Phase::running);
       last_progress_wall = wall();
     }
   }
   checkpoint("final");
-  progress("done");
+  progress(Phase::done);
   log.line("done: " + std::to_string(total_steps) + " steps in " + format_duration(wall()));
   return 0;
 }

@@ -5,6 +5,7 @@ add_executable(segwave_unit_tests
   test_registry.cpp
   test_params.cpp
   test_sweep.cpp
+  test_progress.cpp
 )
 target_link_libraries(segwave_unit_tests PRIVATE segwave_engine segwave_study GTest::gtest_main)
 gtest_discover_tests(segwave_unit_tests DISCOVERY_TIMEOUT 60)

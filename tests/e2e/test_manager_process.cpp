@@ -1,0 +1,287 @@
+// The manager and its worker processes under what a real system does to them: signals to the
+// whole process group or cgroup, a launcher that ignores SIGCHLD, a second manager, a database
+// deleted under a running one, a worker stopped from outside, an executable replaced by a
+// rebuild, a checkpoint of another build.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "checkpoint.h"
+#include "process.h"
+#include "progress.h"
+#include "run_dir.h"
+#include "study_helpers.h"
+#include "sweep.h"
+
+using namespace segwave;
+using namespace segwave::e2e;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp_file(const fs::path& p) { return slurp(p.string()); }
+
+std::vector<fs::path> run_dirs(const fs::path& d) {
+  std::vector<fs::path> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(d / "tiny-results" / "runs", ec)) out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Run directories whose worker is past settling (progress.txt says running).
+std::vector<fs::path> running(const fs::path& d) {
+  std::vector<fs::path> out;
+  for (const fs::path& r : run_dirs(d))
+    if (const auto p = read_progress(r); p && p->phase == Phase::running) out.push_back(r);
+  return out;
+}
+
+// Pid of the worker of one run directory (-1 if none).
+pid_t worker_of(const fs::path& run_dir) {
+  for (pid_t pid : find_workers(run_dir.parent_path()))
+    if (slurp_file("/proc/" + std::to_string(pid) + "/cmdline").find(run_dir.string()) != std::string::npos) return pid;
+  return -1;
+}
+
+std::string status_of(const fs::path& d) {
+  EXPECT_EQ(study(d, {"status", (d / "tiny.toml").string()}, "status.out"), 0) << slurp_file(d / "status.out");
+  return slurp_file(d / "status.out");
+}
+
+int count_of(const std::string& text, const std::string& word) {
+  int n = 0;
+  for (std::size_t at = text.find(word); at != std::string::npos; at = text.find(word, at + 1)) ++n;
+  return n;
+}
+
+}  // namespace
+
+TEST(ManagerSignals, RepeatedSigtermsToTheManagerAndEveryWorkerStillCheckpointEachRun) {
+  // As systemd or a Slurm cancel does: SIGTERM to every process of the study, several times
+  // (the manager forwards one more). Any number of SIGTERMs means "checkpoint and stop".
+  const Reference& r = reference();
+  const fs::path d = study_dir("group-sigterm");
+  Child c = spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string()}, (d / "first.out").string(), {},
+                  {.new_process_group = true});
+  ASSERT_TRUE(wait_until(60, [&] { return !running(d).empty(); })) << slurp_file(d / "first.out");
+  const std::vector<fs::path> signalled = running(d);
+  std::vector<pid_t> pids;
+  for (const fs::path& run : signalled) pids.push_back(worker_of(run));
+  for (int round = 0; round < 3; ++round) {
+    kill(-c.pid, SIGTERM);
+    for (pid_t pid : pids)
+      if (pid > 0) kill(pid, SIGTERM);
+  }
+  EXPECT_EQ(wait_exit(c), 128 + SIGTERM) << slurp_file(d / "first.out");
+  int interrupted = 0;
+  for (const fs::path& run : signalled) {
+    const std::string log = slurp_file(run / kLogFile);
+    const bool done = log.find("\ndone: ") != std::string::npos;  // finished before the signal
+    EXPECT_TRUE(done || log.find("interrupted: SIGTERM") != std::string::npos) << run << ":\n" << log;
+    interrupted += !done;
+  }
+  EXPECT_GE(interrupted, 1);
+  ASSERT_EQ(study(d, {"run", (d / "tiny.toml").string()}), 0) << slurp_file(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
+}
+
+TEST(ManagerSignals, OnlyASecondSigintSigquitOrTheStopTimeoutKillsAWorkerThatDoesNotAnswer) {
+  // A worker that cannot answer (stopped with SIGSTOP) keeps a stopping manager waiting until
+  // one of these three; SIGTERM alone never kills it.
+  struct Case {
+    std::vector<int> signals;
+    std::vector<std::string> extra;
+    int code;
+    std::string said;
+  };
+  const std::vector<Case> cases = {
+      {{SIGINT, SIGINT}, {}, 128 + SIGINT, "second SIGINT"},
+      {{SIGQUIT}, {}, 128 + SIGQUIT, "SIGQUIT"},
+      {{SIGTERM, SIGTERM}, {"--stop-timeout", "1"}, 128 + SIGTERM, "--stop-timeout"},
+  };
+  for (const Case& k : cases) {
+    SCOPED_TRACE(k.said);
+    const fs::path d = study_dir("force-" + std::to_string(k.code) + "-" + std::to_string(k.signals.size()));
+    std::vector<std::string> args = {SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string()};
+    args.insert(args.end(), k.extra.begin(), k.extra.end());
+    Child c = spawn(args, (d / "first.out").string());
+    ASSERT_TRUE(wait_until(60, [&] { return find_worker(d) > 0; }));
+    const pid_t stuck = find_worker(d);
+    kill(stuck, SIGSTOP);
+    for (int sig : k.signals) {
+      kill(c.pid, sig);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    if (k.extra.empty()) {
+      // Not before the force: after a SIGTERM alone the manager would still be waiting.
+    } else {
+      int code = 0;
+      EXPECT_FALSE(wait_exit_for(c, 0.5, code)) << "gave up before the timeout";
+    }
+    int code = 0;
+    ASSERT_TRUE(wait_exit_for(c, 20, code)) << slurp_file(d / "first.out");
+    EXPECT_EQ(code, k.code) << slurp_file(d / "first.out");
+    EXPECT_NE(slurp_file(d / "first.out").find(k.said), std::string::npos) << slurp_file(d / "first.out");
+    EXPECT_TRUE(wait_until(5, [&] { return kill(stuck, 0) != 0; })) << "the stopped worker is still there";
+  }
+  // And SIGTERM alone: the manager waits for the stopped worker; it finishes once it may go on.
+  const fs::path d = study_dir("term-waits");
+  Child c = spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string()}, (d / "first.out").string());
+  ASSERT_TRUE(wait_until(60, [&] { return find_worker(d) > 0; }));
+  const pid_t stuck = find_worker(d);
+  kill(stuck, SIGSTOP);
+  for (int k = 0; k < 5; ++k) kill(c.pid, SIGTERM);
+  int code = 0;
+  EXPECT_FALSE(wait_exit_for(c, 1.5, code)) << slurp_file(d / "first.out");
+  kill(stuck, SIGCONT);
+  ASSERT_TRUE(wait_exit_for(c, 60, code));
+  EXPECT_EQ(code, 128 + SIGTERM) << slurp_file(d / "first.out");
+  EXPECT_NE(slurp_file(d / "first.out").find("every worker checkpointed"), std::string::npos);
+}
+
+TEST(ManagerProcess, SigchldIgnoredByTheLauncherDoesNotHangTheManager) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("sigchld");
+  Child c = spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string()}, (d / "study.out").string(), {},
+                  {.ignore_sigchld = true});
+  int code = -1;
+  const bool ended = wait_exit_for(c, 20 * r.wall_seconds + 30, code);
+  if (!ended) {
+    kill(c.pid, SIGKILL);
+    wait_exit(c);
+  }
+  ASSERT_TRUE(ended) << "the manager hung:\n" << slurp_file(d / "study.out");
+  EXPECT_EQ(code, 0) << slurp_file(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
+}
+
+TEST(ManagerProcess, ASecondManagerIsRefusedBeforeItTouchesTheDatabase) {
+  const fs::path d = study_dir("second-manager");
+  fs::create_directories(d / "tiny-results");
+  // The test holds the study lock as a running manager would.
+  const int fd = ::open((d / "tiny-results" / "study.lock").c_str(), O_RDWR | O_CREAT, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string()}), 2);
+  EXPECT_NE(slurp_file(d / "study.out").find("another `study` process"), std::string::npos)
+      << slurp_file(d / "study.out");
+  EXPECT_FALSE(fs::exists(d / "tiny-results" / "results.sqlite")) << "the refused manager created a database";
+  EXPECT_FALSE(fs::exists(d / "tiny-results" / "runs"));
+  ::close(fd);
+}
+
+TEST(ManagerProcess, DatabaseDeletedUnderARunningManagerIsRebuiltFromTheRunDirectories) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("db-deleted");
+  Child c = spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string()}, (d / "study.out").string());
+  ASSERT_TRUE(wait_until(60, [&] { return !running(d).empty(); })) << slurp_file(d / "study.out");
+  for (const char* f : {"results.sqlite", "results.sqlite-wal", "results.sqlite-shm"})
+    fs::remove(d / "tiny-results" / f);
+  EXPECT_EQ(wait_exit(c), 0) << slurp_file(d / "study.out");
+  EXPECT_NE(slurp_file(d / "study.out").find("was deleted or replaced while this manager ran"), std::string::npos)
+      << slurp_file(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
+}
+
+TEST(ManagerProcess, AWorkerStoppedFromOutsideIsInterruptedNotFailedAndContinuesNextTime) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("outside-stop");
+  Child c = spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string()}, (d / "first.out").string());
+  ASSERT_TRUE(wait_until(60, [&] { return !running(d).empty(); })) << slurp_file(d / "first.out");
+  const fs::path victim = running(d).front();
+  const pid_t pid = worker_of(victim);
+  ASSERT_GT(pid, 0);
+  kill(pid, SIGTERM);  // an administrator, not the manager
+  const int code = wait_exit(c);
+  const std::string out = slurp_file(d / "first.out");
+  if (slurp_file(victim / kLogFile).find("interrupted: SIGTERM") == std::string::npos) {
+    GTEST_SKIP() << "the worker had finished before the signal";  // (not seen in practice: it is sent at once)
+  }
+  EXPECT_EQ(code, 1) << out;
+  EXPECT_NE(out.find("was stopped from outside (SIGTERM)"), std::string::npos) << out;
+  EXPECT_EQ(out.find("FAILED"), std::string::npos) << out;
+  const std::string status = status_of(d);
+  EXPECT_EQ(count_of(status, " interrupted "), 1) << status;
+  EXPECT_EQ(count_of(status, " failed "), 0) << status;
+  EXPECT_FALSE(fs::exists(victim / kFailedFile));
+  ASSERT_EQ(study(d, {"run", (d / "tiny.toml").string()}), 0) << slurp_file(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
+}
+
+TEST(ManagerProcess, TheFailureShownIsTheCurrentAttemptsNotAnOlderOneFromTheLog) {
+  const fs::path d = study_dir("old-error");
+  // Run directories whose worker.log holds an error of an earlier attempt.
+  const Sweep sweep = load_sweep(d / "tiny.toml");
+  for (const RunSpec& run : sweep.runs) {
+    const fs::path dir = sweep.output_dir / "runs" / run.key;
+    prepare_run_dir(dir, run.params);
+    std::ofstream(dir / kWorkerLogFile) << "study worker: error: an old failure of an earlier attempt\n";
+  }
+  Child c = spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string(), "--max-retries", "0"},
+                  (d / "study.out").string());
+  ASSERT_TRUE(wait_until(60, [&] { return find_worker(d) > 0; }));
+  kill(find_worker(d), SIGKILL);
+  EXPECT_EQ(wait_exit(c), 1) << slurp_file(d / "study.out");
+  const std::string status = status_of(d);
+  EXPECT_NE(status.find("worker killed by signal 9 (SIGKILL)"), std::string::npos) << status;
+  EXPECT_EQ(status.find("an old failure"), std::string::npos) << status;
+}
+
+TEST(ManagerProcess, WorkersStartedAfterTheExecutableIsReplacedRunTheManagersOwnBuild) {
+  // A rebuild while a study runs replaces the file at the executable's path; workers started
+  // afterwards must still be the manager's build.
+  const Reference& r = reference();
+  const fs::path d = study_dir("replaced-exe");
+  fs::create_directories(d / "bin");
+  const fs::path exe = d / "bin" / "study";
+  fs::copy_file(SEGWAVE_STUDY_BINARY, exe);
+  Child c = spawn({exe.string(), "run", (d / "tiny.toml").string(), "--jobs", "1"}, (d / "study.out").string());
+  ASSERT_TRUE(wait_until(60, [&] { return find_worker(d) > 0; }));
+  const fs::path impostor = d / "bin" / "study.new";
+  std::ofstream(impostor) << "#!/bin/sh\necho impostor >> " << (d / "impostor-ran").string() << "\nexit 7\n";
+  fs::permissions(impostor, fs::perms::owner_all);
+  fs::rename(impostor, exe);  // as a linker or `install` does
+  EXPECT_EQ(wait_exit(c), 0) << slurp_file(d / "study.out");
+  EXPECT_FALSE(fs::exists(d / "impostor-ran")) << "a worker ran the replaced file";
+  EXPECT_EQ(all_queries(d), r.queries);
+}
+
+TEST(WorkerBuild, ACheckpointOfAnotherBuildIsRefusedUnlessAllowedAndThenContinues) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("other-build");
+  fs::copy(r.dir / "tiny-results", d / "tiny-results", fs::copy_options::recursive);
+  const Sweep sweep = load_sweep(d / "tiny.toml");
+  const fs::path run = sweep.output_dir / "runs" / sweep.runs.front().key;
+  const std::vector<fs::path> files = CheckpointStore(run).list();
+  ASSERT_GE(files.size(), 2u);
+  // Its newest checkpoint but one, rewritten as another build's; the newer ones removed.
+  const fs::path resume_from = files[files.size() - 2];
+  ASSERT_EQ(wait_exit(spawn({SEGWAVE_AS_OTHER_BUILD, resume_from.string(), (d / "other.h5").string()},
+                            (d / "as_other_build.out").string())),
+            0)
+      << slurp_file(d / "as_other_build.out");
+  for (const fs::path& f : files) fs::remove(f);
+  fs::rename(d / "other.h5", resume_from);
+  const std::vector<std::string> worker = {SEGWAVE_STUDY_BINARY, "worker", run.string(), "--duration",
+                                           "0.05", "--checkpoint-interval", "0.01", "--threads", "1"};
+  EXPECT_EQ(wait_exit(spawn(worker, (d / "worker.out").string())), 2);
+  const std::string refused = slurp_file(d / "worker.out");
+  EXPECT_NE(refused.find("git commit 0123456789ab-other / "), std::string::npos) << refused;
+  EXPECT_NE(refused.find("build flags \"Release -O0 -DOTHER_BUILD\""), std::string::npos) << refused;
+  EXPECT_NE(refused.find("--allow-version-change"), std::string::npos) << refused;
+  EXPECT_EQ(CheckpointStore(run).list(), std::vector<fs::path>{resume_from}) << "the refused worker wrote something";
+  std::vector<std::string> allowed = worker;
+  allowed.push_back("--allow-version-change");
+  ASSERT_EQ(wait_exit(spawn(allowed, (d / "worker.out").string())), 0) << slurp_file(d / "worker.out");
+  EXPECT_NE(slurp_file(run / kLogFile).find("resuming anyway (--allow-version-change)"), std::string::npos);
+  // The state itself was never changed: the run ends as the reference's did.
+  ASSERT_EQ(study(d, {"reindex", (d / "tiny.toml").string()}), 0) << slurp_file(d / "study.out");
+  EXPECT_EQ(all_queries(d), r.queries);
+}
