@@ -108,7 +108,8 @@ SimulationState place_particles(const SimulationParams& p) {
   return s;
 }
 
-SettleReport settle(Simulation& sim, const std::function<void(const SettleReport&)>& progress) {
+SettleReport settle(Simulation& sim, const std::function<void(const SettleReport&)>& progress,
+                    const std::function<bool()>& stop) {
   const SimulationParams& p = sim.state().params;
   const DerivedConstants& c = sim.constants();
   SettleReport rep;
@@ -122,6 +123,10 @@ SettleReport settle(Simulation& sim, const std::function<void(const SettleReport
     rep.time = static_cast<double>(rep.steps) * c.dt;
     rep.ke_per_particle = kinetic_energy(sim.state(), c);
     if (progress) progress(rep);
+    if (stop && stop()) {
+      rep.stopped = true;
+      return rep;
+    }
     // Require a minimum of 0.05 s so a bed placed at rest is not taken as settled before it falls.
     if (rep.ke_per_particle < rep.ke_threshold && rep.time >= 0.05) break;
     if (rep.steps >= max_steps)

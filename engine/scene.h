@@ -27,15 +27,19 @@ struct SettleReport {
   double time = 0;            // simulated settling time [s]
   double ke_per_particle = 0; // at the end [J]
   double ke_threshold = 0;    // [J]
+  bool stopped = false;       // `stop` asked to abandon settling (the bed is not settled)
 };
 
 // Lets the placed bed settle under gravity in the resting drum, behind a frictionless divider
 // plate at z = 0 that is removed at t = 0 (so the interface stays sharp), until the mean kinetic energy
 // per particle falls below settle_ke_fraction * m_small g d_small (checked every 200 steps);
 // then restarts the clock: t = 0 is when rotation starts. Throws std::runtime_error if it
-// does not settle within settle_max_time. `progress` (optional) is called at each check.
+// does not settle within settle_max_time. `progress` (optional) is called at each check;
+// `stop` (optional) too, after it: when it returns true, settle returns at once with
+// `stopped` set, the divider still in and the clock not restarted (the caller discards the bed).
 SettleReport settle(Simulation& sim,
-                    const std::function<void(const SettleReport&)>& progress = nullptr);
+                    const std::function<void(const SettleReport&)>& progress = nullptr,
+                    const std::function<bool()>& stop = nullptr);
 
 // place_particles + Simulation + settle.
 Simulation build_scene(const SimulationParams& p, SettleReport* report = nullptr,

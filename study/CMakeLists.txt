@@ -10,6 +10,12 @@ add_library(segwave_study
   run_dir.cpp
   catalogue.cpp
   manager.cpp
+  job.cpp
+  local_executor.cpp
+  slurm_executor.cpp
+  study_lock.cpp
+  plan.cpp
+  export.cpp
   cmd_study.cpp
   cmd_observe.cpp
 )

@@ -20,6 +20,9 @@ bool parse_options(const std::string& command, const std::vector<std::string>& a
 // 17 significant digits: parses back to the same double.
 std::string format_double(double v);
 
+// "SIGTERM", "SIGKILL", ... ("signal" for the rare ones).
+const char* signal_name(int sig);
+
 // Human-readable seconds: "42 s", "3 min 05 s", "2 h 10 min".
 std::string format_duration(double seconds);
 

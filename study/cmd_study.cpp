@@ -1,6 +1,7 @@
 // `study run`, `study status`, `study query`, `study reindex`: the study manager's commands.
 #include "cli_util.h"
 #include "manager.h"
+#include "plan.h"
 
 namespace po = boost::program_options;
 
@@ -29,14 +30,44 @@ int cmd_run(const std::vector<std::string>& args) {
        "after SIGINT / SIGTERM, kill the workers that have not checkpointed within this many seconds "
        "(0 = wait for them; a second ^C or SIGQUIT kills them at once)")
       ("allow-version-change", po::bool_switch(&o.allow_version_change),
-       "resume runs checkpointed by another engine version");
+       "resume runs checkpointed by another build (version, git commit or build flags)")
+      ("executor", po::value(&o.executor)->default_value(o.executor),
+       "local (worker processes on this machine) | slurm (one job array; docs/cluster.md)")
+      ("partition", po::value(&o.slurm.partition), "slurm: sbatch --partition")
+      ("time", po::value(&o.slurm.time),
+       "slurm: sbatch --time of each task (default: 1.5 x the longest estimated run + 10 min)")
+      ("account", po::value(&o.slurm.account), "slurm: sbatch --account")
+      ("slurm-arg", po::value(&o.slurm.extra)->composing(), "slurm: one more sbatch argument, as is (repeatable)")
+      ("signal", po::value(&o.slurm.signal)->default_value(o.slurm.signal),
+       "slurm: sbatch --signal; the worker checkpoints and stops on USR1, and the task requeues itself")
+      ("wait", po::bool_switch(&o.wait), "slurm: watch the tasks, ingest their results, return when all have ended");
   po::variables_map vm;
   const auto pos = positional("sweep");
   if (!parse_options("run", args, desc, vm, &pos)) return 0;
+  if (o.executor != "slurm")
+    for (const char* k : {"partition", "time", "account", "slurm-arg", "wait"})
+      if (vm.count(k) && !vm[k].defaulted() && (std::string(k) != "wait" || o.wait))
+        throw UsageError(std::string("--") + k + ": only with --executor slurm");
   if (o.jobs < 0) throw UsageError("--jobs = " + std::to_string(o.jobs) + ": must be >= 0");
   if (o.threads < 0) throw UsageError("--threads = " + std::to_string(o.threads) + ": must be >= 0");
   o.sweep_file = sweep;
   return run_study(o);
+}
+
+int cmd_plan(const std::vector<std::string>& args) {
+  std::string sweep;
+  int jobs = 0, threads = 0;
+  po::options_description desc("plan options");
+  desc.add_options()
+      ("sweep", po::value(&sweep)->required(), "sweep file (positional)")
+      ("jobs,j", po::value(&jobs)->default_value(0), "runs at a time (0 = the sweep's [study] jobs)")
+      ("threads,t", po::value(&threads)->default_value(0), "OpenMP threads per run (0 = the sweep's [study] threads)");
+  po::variables_map vm;
+  const auto pos = positional("sweep");
+  if (!parse_options("plan", args, desc, vm, &pos)) return 0;
+  if (jobs < 0) throw UsageError("--jobs = " + std::to_string(jobs) + ": must be >= 0");
+  if (threads < 0) throw UsageError("--threads = " + std::to_string(threads) + ": must be >= 0");
+  return study_plan(sweep, threads, jobs);
 }
 
 int cmd_status(const std::vector<std::string>& args) {

@@ -1,5 +1,10 @@
 // `study worker RUN_DIR`: runs (or resumes) the run whose parameters are in RUN_DIR/params.txt.
+#include <filesystem>
+
 #include "cli_util.h"
+#include "job.h"
+#include "progress.h"
+#include "run_dir.h"
 #include "worker.h"
 
 namespace po = boost::program_options;
@@ -7,28 +12,34 @@ namespace po = boost::program_options;
 namespace segwave {
 
 int cmd_worker(const std::vector<std::string>& args) {
-  WorkerOptions o;
+  JobSpec job;
   std::string dir;
   po::options_description desc("worker options");
-  desc.add_options()
-      ("run-dir", po::value(&dir)->required(), "run directory holding params.txt (positional)")
-      ("duration", po::value(&o.duration)->default_value(o.duration), "simulated time after rotation starts [s]")
-      ("checkpoint-interval", po::value(&o.checkpoint_interval)->default_value(o.checkpoint_interval),
-       "simulated seconds between checkpoints (0 = off)")
-      ("checkpoint-wall", po::value(&o.checkpoint_wall)->default_value(o.checkpoint_wall),
-       "wall-clock seconds between checkpoints (0 = off)")
-      ("snapshot-interval", po::value(&o.snapshot_interval)->default_value(o.snapshot_interval),
-       "simulated seconds between snapshots in RUN_DIR/snapshots/, with snapshots.xdmf for ParaView (0 = off)")
-      ("keep", po::value(&o.keep)->default_value(o.keep), "checkpoints kept")
-      ("threads", po::value(&o.threads)->default_value(o.threads), "OpenMP threads (0 = default)")
-      ("allow-version-change", po::bool_switch(&o.allow_version_change),
-       "resume a checkpoint written by another engine version");
+  add_worker_options(desc, job, dir);
   po::positional_options_description pos;
   pos.add("run-dir", 1);
   po::variables_map vm;
-  if (!parse_options("worker", args, desc, vm, &pos)) return 0;
-  o.run_dir = dir;
-  return run_worker(o);
+  try {
+    if (!parse_options("worker", args, desc, vm, &pos)) return 0;
+  } catch (const std::invalid_argument& e) {  // a bad --snapshot-times
+    throw UsageError(e.what());
+  }
+  job.run_dir = dir;
+  try {
+    return run_worker(job);
+  } catch (const std::exception& e) {
+    // The run directory records the failure itself, so that whoever started the worker (the
+    // manager, a Slurm task, a person) and `study status` see the same reason.
+    const RunDir run(job.run_dir);
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(run.params(), ec)) {
+      try {
+        write_file_atomic(run.failed(), "study worker: " + std::string(e.what()) + "\n");
+      } catch (const std::exception&) {
+      }
+    }
+    throw;
+  }
 }
 
 }  // namespace segwave

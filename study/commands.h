@@ -21,5 +21,8 @@ int cmd_status(const std::vector<std::string>& args);
 int cmd_query(const std::vector<std::string>& args);
 int cmd_reindex(const std::vector<std::string>& args);
 int cmd_observe(const std::vector<std::string>& args);
+int cmd_plan(const std::vector<std::string>& args);
+int cmd_export(const std::vector<std::string>& args);
+int cmd_import(const std::vector<std::string>& args);
 
 }  // namespace segwave

@@ -23,12 +23,16 @@ const char* kUsage =
     "commands:\n"
     "  drum     run one drum simulation with live progress and observables\n"
     "  bench    time the paper scene and print particle-steps per second\n"
-    "  run      run a sweep (study run SWEEP [--jobs N] [--threads T]); the same command resumes it\n"
+    "  run      run a sweep (study run SWEEP [--jobs N] [--threads T] [--executor local|slurm]); the same\n"
+    "           command resumes it\n"
+    "  plan     what a sweep costs: per run dt, steps, particle-steps, estimated wall time; core-hours\n"
     "  status   runs of a sweep: done / running / pending / failed, progress, q_inf\n"
     "  query    fig2 | front | profile | samples SWEEP [--ratio R] [--format table|csv|json]\n"
     "  reindex  rebuild the sweep's results database from its run directories\n"
     "  observe  every observable of one snapshot, checkpoint or LAMMPS data/dump file (FILE [--format\n"
     "           table|csv|json]; --list for the registry)\n"
+    "  export   copy an unfinished study's newest checkpoints into a directory, to continue elsewhere\n"
+    "  import   take an exported study into this machine's output directory (then `study run`)\n"
     "  worker   run or resume one run directory (checkpointed; SIGINT/SIGTERM checkpoint and exit)\n"
     "\n"
     "options:\n"
@@ -63,6 +67,9 @@ int main(int argc, char** argv) {
     if (cmd == "query") return segwave::cmd_query(args);
     if (cmd == "reindex") return segwave::cmd_reindex(args);
     if (cmd == "observe") return segwave::cmd_observe(args);
+    if (cmd == "plan") return segwave::cmd_plan(args);
+    if (cmd == "export") return segwave::cmd_export(args);
+    if (cmd == "import") return segwave::cmd_import(args);
     std::cerr << "study: unknown command '" << cmd << "'\n\n" << kUsage;
     return 2;
   } catch (const segwave::UsageError& e) {

@@ -1,34 +1,28 @@
 #include "manager.h"
 
-#include <fcntl.h>
 #include <signal.h>
-#include <sys/file.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <cstring>
-#include <fstream>
-#include <iostream>
-#include <map>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
 #include <vector>
 
 #include "catalogue.h"
-#include "progress.h"
 #include "cli_util.h"
+#include "executor.h"
+#include "plan.h"
+#include "progress.h"
 #include "run_dir.h"
+#include "slurm.h"
+#include "study_lock.h"
 #include "sweep.h"
-#include "version.h"
-#include "worker.h"
-
-extern char** environ;
 
 namespace segwave {
 
@@ -68,164 +62,6 @@ void install_manager_signals() {
 
 bool force_stop() { return g_quit != 0 || g_interrupts >= 2; }
 
-const char* signal_name(int sig) {
-  switch (sig) {
-    case SIGINT: return "SIGINT";
-    case SIGTERM: return "SIGTERM";
-    case SIGKILL: return "SIGKILL";
-    case SIGQUIT: return "SIGQUIT";
-    case SIGUSR1: return "SIGUSR1";
-    case SIGSEGV: return "SIGSEGV";
-    case SIGABRT: return "SIGABRT";
-    case SIGBUS: return "SIGBUS";
-    case SIGFPE: return "SIGFPE";
-  }
-  return "signal";
-}
-
-// One manager per study: an flock on <output>/study.lock. The kernel drops it when the holder
-// dies, so it can never go stale; the pid inside is only for the message.
-class StudyLock {
- public:
-  explicit StudyLock(const fs::path& output) : path_(output / "study.lock") {
-    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);  // workers must not inherit it
-    if (fd_ < 0) throw std::invalid_argument(path_.string() + ": cannot create the study lock");
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      char buf[32] = {};
-      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
-      ::close(fd_);
-      throw std::invalid_argument(path_.string() + ": another `study` process" +
-                                  (n > 0 ? " (pid " + std::string(buf, static_cast<std::size_t>(n)) + ")" : "") +
-                                  " is working on this study; wait for it or stop it first");
-    }
-    const std::string pid = std::to_string(getpid());
-    if (::ftruncate(fd_, 0) == 0 && ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
-    }
-  }
-  ~StudyLock() { ::close(fd_); }
-  StudyLock(const StudyLock&) = delete;
-  StudyLock& operator=(const StudyLock&) = delete;
-
- private:
-  fs::path path_;
-  int fd_ = -1;
-};
-
-// The executable this manager runs, opened once at start: workers are started from this open
-// file (fexecve), so that a rebuild that replaces the file at its path while the study runs
-// cannot make later workers another build. (A path read from /proc/self/exe at start names the
-// new file after a replace; the open descriptor keeps the old one.)
-class SelfExecutable {
- public:
-  SelfExecutable() {
-    std::error_code ec;
-    const fs::path p = fs::read_symlink("/proc/self/exe", ec);
-    path_ = ec ? std::string("study") : p.string();
-    fd_ = ::open("/proc/self/exe", O_RDONLY | O_CLOEXEC);
-    if (fd_ < 0) throw std::runtime_error("cannot open the study executable (/proc/self/exe): " + std::string(std::strerror(errno)));
-  }
-  ~SelfExecutable() { ::close(fd_); }
-  SelfExecutable(const SelfExecutable&) = delete;
-  SelfExecutable& operator=(const SelfExecutable&) = delete;
-  int fd() const { return fd_; }
-  const std::string& path() const { return path_; }  // for argv[0] and messages only
-
- private:
-  int fd_ = -1;
-  std::string path_;
-};
-
-struct Worker {
-  pid_t pid = -1;
-  std::size_t run = 0;      // index into the sweep's runs
-  bool stop_sent = false;
-  uintmax_t log_offset = 0; // size of worker.log when this attempt started
-};
-
-uintmax_t file_size_or_zero(const fs::path& p) {
-  std::error_code ec;
-  const uintmax_t n = fs::file_size(p, ec);
-  return ec ? 0 : n;
-}
-
-pid_t spawn_worker(const SelfExecutable& exe, const fs::path& run_dir, const Sweep& sweep, int threads,
-                   bool allow_version_change) {
-  std::vector<std::string> args = {exe.path(),
-                                   "worker",
-                                   run_dir.string(),
-                                   "--duration",
-                                   format_double(sweep.run.duration),
-                                   "--checkpoint-interval",
-                                   format_double(sweep.run.checkpoint_interval),
-                                   "--checkpoint-wall",
-                                   format_double(sweep.run.checkpoint_wall),
-                                   "--keep",
-                                   std::to_string(sweep.run.keep),
-                                   "--threads",
-                                   std::to_string(threads)};
-  if (allow_version_change) args.push_back("--allow-version-change");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const std::string log = (run_dir / kWorkerLogFile).string();
-  const pid_t pid = fork();
-  if (pid < 0) throw std::runtime_error("fork failed: " + std::string(std::strerror(errno)));
-  if (pid == 0) {
-    // Own process group: a Ctrl-C at the terminal reaches the manager only, which then asks
-    // each worker to checkpoint (a second signal straight to a worker would end it at once).
-    setpgid(0, 0);
-    // If the manager dies (even by SIGKILL), the worker checkpoints and stops, so that a new
-    // manager never finds an orphan still working on the run.
-    prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (getppid() == 1) _exit(1);
-    signal(SIGINT, SIG_DFL);
-    signal(SIGTERM, SIG_DFL);
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    if (fd >= 0) {
-      dup2(fd, 1);
-      dup2(fd, 2);
-      ::close(fd);
-    }
-    const int devnull = ::open("/dev/null", O_RDONLY);
-    if (devnull >= 0) dup2(devnull, 0);
-    fexecve(exe.fd(), argv.data(), environ);
-    _exit(127);
-  }
-  return pid;
-}
-
-// Why the current attempt of a worker failed: the last error line the worker printed into
-// worker.log since `offset` (the log is appended across attempts; an older error is not this
-// one's), else how it ended.
-std::string failure_reason(const fs::path& log, uintmax_t offset, int status) {
-  std::string text;
-  {
-    std::ifstream in(log, std::ios::binary);
-    const uintmax_t size = file_size_or_zero(log);
-    constexpr uintmax_t kTail = 64 * 1024;
-    const uintmax_t from = std::max(offset, size > kTail ? size - kTail : 0);
-    if (in && size > from) {
-      in.seekg(static_cast<std::streamoff>(from));
-      text.resize(static_cast<std::size_t>(size - from));
-      in.read(text.data(), static_cast<std::streamsize>(text.size()));
-      text.resize(static_cast<std::size_t>(in.gcount()));
-    }
-  }
-  std::string last, last_error;
-  std::istringstream lines(text);
-  for (std::string line; std::getline(lines, line);) {
-    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-    if (line.empty()) continue;
-    last = line;
-    if (line.rfind("study worker: ", 0) == 0) last_error = line;
-  }
-  if (!last_error.empty()) return last_error;
-  if (!last.empty()) return last;
-  if (WIFSIGNALED(status))
-    return "worker killed by signal " + std::to_string(WTERMSIG(status)) + " (" + signal_name(WTERMSIG(status)) + ")";
-  return "worker exited with code " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1);
-}
-
 std::string sig_digits(double v, int digits) {
   char buf[48];
   std::snprintf(buf, sizeof buf, "%.*g", digits, v);
@@ -233,8 +69,6 @@ std::string sig_digits(double v, int digits) {
 }
 
 const char* status_name(RunStatus s) { return db::run_status_name(s); }
-
-}  // namespace
 
 // One line of the live display for a run whose worker is active, from its progress.txt.
 std::string progress_line(const RunSpec& run, double duration, const fs::path& run_dir) {
@@ -255,6 +89,35 @@ std::string progress_line(const RunSpec& run, double duration, const fs::path& r
   return head + std::string(line);
 }
 
+std::string trimmed(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+// Why a run failed: what the worker's current attempt said, else what the run directory
+// recorded, else how the worker ended.
+std::string failure_reason(const WorkerEnd& end, const fs::path& run_dir) {
+  if (!end.reason.empty()) return end.reason;
+  std::error_code ec;
+  if (fs::exists(RunDir(run_dir).failed(), ec)) {
+    try {
+      const std::string text = trimmed(read_text_file(RunDir(run_dir).failed()));
+      if (!text.empty()) return text;
+    } catch (const std::exception&) {
+    }
+  }
+  std::string why;
+  if (end.how == WorkerEnd::How::signalled)
+    why = "worker killed by signal " + std::to_string(end.code) + " (" + signal_name(end.code) + ")";
+  else if (end.how == WorkerEnd::How::exited)
+    why = "worker exited with code " + std::to_string(end.code);
+  else
+    why = "worker ended without an exit status";
+  return end.detail.empty() ? why : why + " (" + end.detail + ")";
+}
+
+}  // namespace
+
 int run_study(const ManagerOptions& o) {
   const Sweep sweep = load_sweep(o.sweep_file);
   const int jobs = o.jobs > 0 ? o.jobs : sweep.jobs;
@@ -263,6 +126,13 @@ int run_study(const ManagerOptions& o) {
   if (threads < 1) throw std::invalid_argument("--threads = " + std::to_string(threads) + ": must be >= 1");
   if (!(o.stop_timeout >= 0) || !std::isfinite(o.stop_timeout))
     throw std::invalid_argument("--stop-timeout = " + sig_digits(o.stop_timeout, 6) + ": must be >= 0 [s] (0 = none)");
+  const bool slurm = o.executor == "slurm";
+  if (!slurm && o.executor != "local")
+    throw std::invalid_argument("--executor = \"" + o.executor + "\": allowed: local, slurm");
+  SlurmOptions slurm_options = o.slurm;
+  slurm_options.jobs = jobs;
+  slurm_options.threads = threads;
+  if (slurm) check_slurm(slurm_options);  // before anything is touched
 
   // The lock first: a second manager is refused before it touches the database (opening it
   // could create it, migrate it, or reset the write-ahead log of the one that runs).
@@ -272,25 +142,36 @@ int run_study(const ManagerOptions& o) {
   cat.record_study();
   install_manager_signals();
 
-  const SelfExecutable exe;
   const std::size_t n_runs = sweep.runs.size();
   std::vector<RunStatus> status(n_runs, RunStatus::pending);
   std::vector<int> retries(n_runs, 0);
+  std::vector<bool> started(n_runs, false);
+  std::vector<std::pair<std::size_t, JobSpec>> todo;
   for (std::size_t k = 0; k < n_runs; ++k) {
     const fs::path dir = cat.run_dir(k);
     prepare_run_dir(dir, sweep.runs[k].params);
     const RunDirStatus st = cat.ingest(k);  // the run directory is the truth
     if (st.done) {
       status[k] = RunStatus::done;
-    } else if (!st.failure.empty()) {
-      // A failed run is tried again by a new `study run` (the failure may have been external).
-      std::filesystem::remove(dir / kFailedFile);
+      continue;
     }
+    // A failed run is tried again by a new `study run` (the failure may have been external).
+    if (!st.failure.empty()) std::filesystem::remove(dir / kFailedFile);
+    todo.emplace_back(k, job_of(sweep, k, threads, o.allow_version_change));
   }
 
+  // What it will cost, before it starts.
+  const Plan plan = make_plan(sweep, threads, jobs, &cat);
+  std::fputs(format_plan_summary(sweep, plan).c_str(), stdout);
+  double longest = 0;
+  for (const RunEstimate& e : plan.runs) longest = std::max(longest, e.wall_s);
+
+  std::unique_ptr<Executor> executor =
+      slurm ? make_slurm_executor(sweep, slurm_options, longest) : make_local_executor(jobs);
+  executor->submit(todo);
+  if (slurm && !o.wait) return 0;  // the tasks run on; `study status` follows them
+
   const bool tty = isatty(STDOUT_FILENO);
-  std::vector<Worker> workers;
-  std::size_t next = 0;
   const auto t0 = std::chrono::steady_clock::now();
   const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   double last_report = -1e9, last_ingest = 0, last_db_check = 0, stop_requested_at = -1;
@@ -307,7 +188,7 @@ int run_study(const ManagerOptions& o) {
         << counts[static_cast<int>(RunStatus::running)] << " running, "
         << counts[static_cast<int>(RunStatus::pending)] + counts[static_cast<int>(RunStatus::interrupted)]
         << " pending, " << counts[static_cast<int>(RunStatus::failed)] << " failed  (" << format_duration(now) << ")\n";
-    for (const Worker& w : workers) out << progress_line(sweep.runs[w.run], sweep.run.duration, cat.run_dir(w.run));
+    for (std::size_t k : executor->running()) out << progress_line(sweep.runs[k], sweep.run.duration, cat.run_dir(k));
     const std::string text = out.str();
     if (tty) {
       for (int k = 0; k < shown_lines; ++k) std::fputs("\x1b[1A\x1b[2K", stdout);
@@ -331,76 +212,44 @@ int run_study(const ManagerOptions& o) {
                   sweep.runs[k].density_ratio, sweep.runs[k].replica);
     return std::string(buf);
   };
-  const auto start = [&](std::size_t k) {
-    const uintmax_t offset = file_size_or_zero(cat.run_dir(k) / kWorkerLogFile);
-    const pid_t pid = spawn_worker(exe, cat.run_dir(k), sweep, threads, o.allow_version_change);
-    workers.push_back({pid, k, false, offset});
-  };
   const auto stopping = [&] { return g_signal != 0; };
+  const auto timed_out = [&] {
+    return stopping() && o.stop_timeout > 0 && elapsed() - stop_requested_at > o.stop_timeout;
+  };
+  const auto resume = [&](std::size_t k) {
+    ++retries[k];
+    executor->submit({{k, job_of(sweep, k, threads, o.allow_version_change)}}, /*first=*/true);
+  };
+  bool watching_stopped = false;
 
   while (true) {
     // Signals: a stop asks every worker to checkpoint and stop, once; a forced stop (a second
-    // SIGINT, SIGQUIT, or --stop-timeout passed) kills them.
+    // SIGINT, SIGQUIT, or --stop-timeout passed) kills them. Slurm tasks are not ours to stop:
+    // the manager only stops watching them.
     if (stopping() && stop_requested_at < 0) stop_requested_at = elapsed();
-    const bool timed_out = stopping() && o.stop_timeout > 0 && elapsed() - stop_requested_at > o.stop_timeout;
-    if (stopping() && (force_stop() || timed_out)) {
-      for (Worker& w : workers) kill(w.pid, SIGKILL);
-    } else if (stopping()) {
-      for (Worker& w : workers)
-        if (!w.stop_sent) {
-          kill(w.pid, SIGTERM);
-          w.stop_sent = true;
-        }
+    if (stopping() && slurm) {
+      watching_stopped = true;
+      break;
     }
-    // Start workers while there is room.
-    while (!stopping() && workers.size() < static_cast<std::size_t>(jobs) && next < n_runs) {
-      if (status[next] == RunStatus::done) {
-        ++next;
-        continue;
-      }
-      start(next);
-      status[next] = RunStatus::running;
-      cat.set_status(next, RunStatus::running, "");
-      event("started " + describe(next));
-      ++next;
-    }
-    if (workers.empty()) break;
+    if (stopping()) executor->stop(force_stop() || timed_out());
 
-    // Reap finished workers.
-    for (std::size_t w = 0; w < workers.size();) {
-      int st = 0;
-      const pid_t r = waitpid(workers[w].pid, &st, WNOHANG);
-      if (r == 0 || (r < 0 && errno == EINTR)) {
-        ++w;
+    for (const ExecutorEvent& e : executor->poll()) {
+      const std::size_t k = e.run;
+      if (e.kind == ExecutorEvent::Kind::started) {
+        if (started[k]) continue;
+        started[k] = true;
+        status[k] = RunStatus::running;
+        cat.set_status(k, RunStatus::running, "");
+        event("started " + describe(k));
         continue;
       }
-      const Worker ended = workers[w];
-      const std::size_t k = ended.run;
-      workers.erase(workers.begin() + static_cast<std::ptrdiff_t>(w));
       const RunDirStatus rs = cat.ingest(k);
-      if (r < 0) {
-        // ECHILD: someone else reaped it (SIGCHLD ignored by a parent before us, or a library);
-        // its exit status is lost. The run directory tells what it reached.
-        if (rs.done) {
-          status[k] = RunStatus::done;
-          cat.set_status(k, RunStatus::done, "");
-          event("done " + describe(k));
-        } else if (!stopping() && retries[k] < o.max_retries) {
-          ++retries[k];
-          event("worker of " + describe(k) + " ended without an exit status (reaped elsewhere); resuming it (" +
-                std::to_string(retries[k]) + "/" + std::to_string(o.max_retries) + ")");
-          start(k);
-        } else {
-          status[k] = RunStatus::interrupted;
-          cat.set_status(k, RunStatus::interrupted, "");
-        }
-        continue;
-      }
-      const int code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+      const WorkerEnd& end = e.end;
       // A worker that answered a stop signal exits 128 + that signal after its checkpoint.
-      const bool answered_stop =
-          WIFEXITED(st) && (code == 128 + SIGTERM || code == 128 + SIGINT || code == 128 + SIGUSR1);
-      if (code == 0 && rs.done) {
+      const bool answered_stop = end.how == WorkerEnd::How::exited &&
+                                 (end.code == 128 + SIGTERM || end.code == 128 + SIGINT || end.code == 128 + SIGUSR1);
+      const bool died = end.how != WorkerEnd::How::exited;
+      if (rs.done && (end.how != WorkerEnd::How::exited || end.code == 0)) {
         status[k] = RunStatus::done;
         cat.set_status(k, RunStatus::done, "");
         event("done " + describe(k));
@@ -409,26 +258,40 @@ int run_study(const ManagerOptions& o) {
         cat.set_status(k, RunStatus::interrupted, "");
       } else if (answered_stop) {
         // Stopped by a signal the manager did not send (an administrator, the OOM guard, a
-        // service manager): it checkpointed; the next `study run` continues it.
+        // service manager, Slurm): it checkpointed; the next `study run` continues it.
         ++outside_stops;
         status[k] = RunStatus::interrupted;
         cat.set_status(k, RunStatus::interrupted, "");
-        event("worker of " + describe(k) + " was stopped from outside (" + signal_name(code - 128) +
+        event("worker of " + describe(k) + " was stopped from outside (" + signal_name(end.code - 128) +
               ") and checkpointed: interrupted; `study run` again continues it");
-      } else if (WIFSIGNALED(st) && retries[k] < o.max_retries) {
-        // Died without an answer (killed, crashed): resume it from its newest checkpoint.
-        ++retries[k];
-        event("worker of " + describe(k) + " died (signal " + std::to_string(WTERMSIG(st)) + "); resuming it (" +
-              std::to_string(retries[k]) + "/" + std::to_string(o.max_retries) + ")");
-        start(k);
+      } else if (died && executor->manager_restarts_dead_workers() && retries[k] < o.max_retries) {
+        // Died without an answer (killed, crashed, status lost): resume it from its newest
+        // checkpoint.
+        if (end.how == WorkerEnd::How::signalled)
+          event("worker of " + describe(k) + " died (signal " + std::to_string(end.code) + "); resuming it (" +
+                std::to_string(retries[k] + 1) + "/" + std::to_string(o.max_retries) + ")");
+        else
+          event("worker of " + describe(k) + " ended without an exit status (reaped elsewhere); resuming it (" +
+                std::to_string(retries[k] + 1) + "/" + std::to_string(o.max_retries) + ")");
+        resume(k);
+      } else if (died && !executor->manager_restarts_dead_workers() && rs.failure.empty() &&
+                 end.how == WorkerEnd::How::unknown) {
+        // A Slurm task that ended without a failure recorded (cancelled, timed out, preempted):
+        // it checkpointed or its node died; the next `study run` continues it.
+        ++outside_stops;
+        status[k] = RunStatus::interrupted;
+        cat.set_status(k, RunStatus::interrupted, "");
+        event("task of " + describe(k) + " ended unfinished" + (end.detail.empty() ? "" : " (" + end.detail + ")") +
+              ": interrupted; `study run` again continues it");
       } else {
-        const std::string why = failure_reason(cat.run_dir(k) / kWorkerLogFile, ended.log_offset, st);
+        const std::string why = failure_reason(end, cat.run_dir(k));
         status[k] = RunStatus::failed;
         write_file_atomic(cat.run_dir(k) / kFailedFile, why + "\n");
         cat.set_status(k, RunStatus::failed, why);
         event("FAILED " + describe(k) + ": " + why);
       }
     }
+    if (executor->active() == 0) break;
     // The database under us deleted or replaced: it is a catalogue of the run directories, so
     // open the file now there (or a new one) and ingest everything again.
     if (elapsed() - last_db_check > 1.0) {
@@ -443,13 +306,20 @@ int run_study(const ManagerOptions& o) {
     }
     // Keep the catalogue current (progress, q(t, z) so far) for `study status` and queries.
     if (elapsed() - last_ingest > 5.0) {
-      for (const Worker& w : workers) cat.ingest(w.run);
+      for (std::size_t k : executor->running()) cat.ingest(k);
       last_ingest = elapsed();
     }
     report(false);
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
 
+  if (watching_stopped) {
+    report(true);
+    std::printf("stopped watching: the Slurm tasks keep running; `study status %s` follows them, "
+                "`study run %s --executor slurm --wait` watches again.\n",
+                o.sweep_file.c_str(), o.sweep_file.c_str());
+    return 128 + g_signal;
+  }
   // Mark what never started as interrupted (or pending) for the record.
   for (std::size_t k = 0; k < n_runs; ++k)
     if (status[k] == RunStatus::pending || status[k] == RunStatus::running) {
@@ -458,7 +328,7 @@ int run_study(const ManagerOptions& o) {
     }
   report(true);
   if (g_signal != 0) {
-    if (force_stop() || (o.stop_timeout > 0 && elapsed() - stop_requested_at > o.stop_timeout))
+    if (force_stop() || timed_out())
       std::printf("stopped: workers killed (%s); each run continues from its last checkpoint: `study run %s`.\n",
                   force_stop() ? (g_quit ? "SIGQUIT" : "second SIGINT") : "--stop-timeout", o.sweep_file.c_str());
     else
@@ -478,22 +348,112 @@ int run_study(const ManagerOptions& o) {
   return 0;
 }
 
+namespace {
+
+// What a run directory says right now: its status, with a worker alive if one holds its lock
+// (or, for a worker on another host, wrote its progress within the last minute).
+struct LiveRun {
+  RunStatus status = RunStatus::pending;
+  std::string shown;  // the status word shown: also "placing" and "settling"
+  double progress = 0, time = 0;
+  std::string error, progress_error;
+};
+
+LiveRun live_run(const Sweep& sweep, std::size_t k, const fs::path& dir, const std::string& host) {
+  LiveRun v;
+  const RunDirStatus st = inspect_run_dir(dir, sweep.runs[k].params, sweep.run.duration);
+  const std::optional<Progress> p = read_progress(dir, &v.progress_error);
+  const double now = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const bool active_phase = p && (p->phase == Phase::placing || p->phase == Phase::settling || p->phase == Phase::running);
+  const bool remote_alive = active_phase && p->host != host && std::isfinite(p->updated) && now - p->updated < 60;
+  const bool alive = RunLock::held(dir) || remote_alive;
+  if (st.newest && st.total_steps > 0) {
+    v.progress = static_cast<double>(st.newest->step) / static_cast<double>(st.total_steps);
+    v.time = st.newest->time;
+  }
+  if (st.done) {
+    v.status = RunStatus::done;
+  } else if (alive) {
+    v.status = RunStatus::running;
+    if (p && p->phase == Phase::running && p->total_steps > 0) {
+      v.progress = static_cast<double>(p->step) / static_cast<double>(p->total_steps);
+      v.time = p->time;
+    }
+  } else if (!st.failure.empty()) {
+    v.status = RunStatus::failed;
+    v.error = trimmed(st.failure);
+  } else if (st.newest) {
+    v.status = RunStatus::interrupted;
+  }
+  v.shown = status_name(v.status);
+  if (alive && p && (p->phase == Phase::placing || p->phase == Phase::settling)) {
+    v.shown = phase_name(p->phase);
+    if (p->phase == Phase::settling && std::isfinite(p->settle_time)) v.time = p->settle_time;
+  }
+  return v;
+}
+
+std::string this_host() {
+  char buf[256] = {};
+  return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");
+}
+
+}  // namespace
+
 int study_status(const fs::path& sweep_file) {
   const Sweep sweep = load_sweep(sweep_file);
-  Catalogue cat(sweep, /*create=*/false);
-  std::printf("%-16s %7s %7s %-11s %9s %12s %10s\n", "run", "ratio", "replica", "status", "progress", "t [s]",
-              "q_inf");
+  const fs::path db_file = sweep.output_dir / "results.sqlite";
+  std::error_code ec;
+  // Ingest what the run directories say (workers never write the database) unless another
+  // `study` process holds the study: a running manager ingests by itself.
+  std::optional<StudyLock> lock;
+  if (fs::exists(db_file, ec)) {
+    try {
+      lock.emplace(sweep.output_dir);
+    } catch (const std::invalid_argument&) {
+    }
+  }
+  Catalogue cat(sweep, /*create=*/false);  // "no results yet" when there is no database
+  std::optional<Catalogue> writer;
+  if (lock) writer.emplace(sweep, /*create=*/true);
+  const std::string host = this_host();
+  const SlurmView slurm = slurm_view(sweep);
+  std::vector<LiveRun> live;
   for (std::size_t k = 0; k < sweep.runs.size(); ++k) {
-    const RunView v = cat.view(k);
+    live.push_back(live_run(sweep, k, cat.run_dir(k), host));
+    if (writer) writer->set_status(k, live.back().status, live.back().error);
+  }
+  writer.reset();
+  std::printf("%-16s %7s %7s %-11s %9s %12s %10s%s\n", "run", "ratio", "replica", "status", "progress", "t [s]", "q_inf",
+              slurm.submitted ? "  slurm" : "");
+  for (std::size_t k = 0; k < sweep.runs.size(); ++k) {
+    const LiveRun& v = live[k];
+    const RunView db = cat.view(k);
     char q[32] = "-";
-    if (std::isfinite(v.q_inf)) std::snprintf(q, sizeof q, "%.4f", v.q_inf);
-    std::printf("%-16s %7g %7d %-11s %8.1f%% %12.4g %10s\n", sweep.runs[k].key.c_str(), sweep.runs[k].density_ratio,
-                sweep.runs[k].replica, status_name(v.status), 100.0 * v.progress, v.time, q);
-    if (v.status == RunStatus::failed && !v.error.empty()) std::printf("    error: %s\n", v.error.c_str());
+    if (std::isfinite(db.q_inf)) std::snprintf(q, sizeof q, "%.4f", db.q_inf);
+    std::string slurm_column;
+    if (slurm.submitted) {
+      const auto it = slurm.by_key.find(sweep.runs[k].key);
+      slurm_column = it == slurm.by_key.end()
+                         ? "  -"
+                         : "  " + it->second.task + " " + it->second.state +
+                               (it->second.detail.empty() ? "" : " (" + it->second.detail + ")");
+    }
+    std::printf("%-16s %7g %7d %-11s %8.1f%% %12.4g %10s%s\n", sweep.runs[k].key.c_str(), sweep.runs[k].density_ratio,
+                sweep.runs[k].replica, v.shown.c_str(), 100.0 * v.progress, v.time, q, slurm_column.c_str());
+    const std::string error = !v.error.empty() ? v.error : db.status == RunStatus::failed ? db.error : "";
+    if (v.status == RunStatus::failed && !error.empty()) std::printf("    error: %s\n", error.c_str());
+    if (!v.progress_error.empty()) std::printf("    progress unreadable: %s\n", v.progress_error.c_str());
+  }
+  if (slurm.submitted) {
+    if (!slurm.unavailable.empty()) std::printf("slurm: %s\n", slurm.unavailable.c_str());
+    if (!slurm.sacct_lines.empty()) {
+      std::printf("sacct:\n");
+      for (const std::string& line : slurm.sacct_lines) std::printf("  %s\n", line.c_str());
+    }
   }
   return 0;
 }
-
 int study_reindex(const fs::path& sweep_file) {
   const Sweep sweep = load_sweep(sweep_file);
   StudyLock lock(sweep.output_dir);

@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <string>
 
+#include "slurm.h"
+
 namespace segwave {
 
 struct ManagerOptions {
@@ -14,10 +16,13 @@ struct ManagerOptions {
   bool allow_version_change = false;
   int max_retries = 3;               // restarts of a worker that died without an answer
   double stop_timeout = 0;           // after a stop request, kill the workers after this many s (0 = never)
+  std::string executor = "local";    // "local" or "slurm"
+  SlurmOptions slurm;                // with executor "slurm" (jobs and threads are set from above)
+  bool wait = false;                 // slurm: watch the tasks and ingest until they have ended
 };
 
-// Exit code: 0 all runs done, 1 some failed or stopped from outside, 128 + signal after a
-// SIGINT / SIGTERM / SIGQUIT to the manager. Throws
+// Exit code: 0 all runs done (slurm without --wait: submitted), 1 some failed or stopped from
+// outside, 128 + signal after a SIGINT / SIGTERM / SIGQUIT to the manager. Throws
 // SweepError / std::invalid_argument / DatabaseError for bad input (exit 2, nothing touched).
 int run_study(const ManagerOptions& options);
 

@@ -17,13 +17,30 @@
 
 namespace segwave {
 
-RunLock::RunLock(const std::filesystem::path& run_dir) {
+RunLock::RunLock(const std::filesystem::path& run_dir, const std::function<bool()>& give_up) {
   const std::filesystem::path path = run_dir / "worker.lock";
   fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd_ < 0) throw std::runtime_error(path.string() + ": cannot create the run lock");
-  while (::flock(fd_, LOCK_EX) != 0) {
+  while (::flock(fd_, give_up ? LOCK_EX | LOCK_NB : LOCK_EX) != 0) {
+    if (errno == EWOULDBLOCK && give_up) {
+      if (give_up()) {
+        ::close(fd_);
+        fd_ = -1;
+        return;
+      }
+      ::usleep(50 * 1000);
+      continue;
+    }
     if (errno != EINTR) throw std::runtime_error(path.string() + ": cannot take the run lock");
   }
+}
+
+bool RunLock::held(const std::filesystem::path& run_dir) {
+  const int fd = ::open((run_dir / "worker.lock").c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool busy = ::flock(fd, LOCK_SH | LOCK_NB) != 0 && errno == EWOULDBLOCK;
+  ::close(fd);  // drops the shared lock if it was taken
+  return busy;
 }
 
 RunLock::~RunLock() {

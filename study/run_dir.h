@@ -5,6 +5,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
@@ -37,11 +38,15 @@ class RunDir {
 
 // Exclusive lock on <run_dir>/worker.lock held by the worker running the run, so that two
 // workers never advance the same run at once; blocks until the previous holder is gone (the
-// kernel drops the lock when a process dies, so it cannot go stale).
+// kernel drops the lock when a process dies, so it cannot go stale). With `give_up`, waits by
+// polling (every 50 ms) and stops waiting when it returns true: acquired() is then false.
 class RunLock {
  public:
-  explicit RunLock(const std::filesystem::path& run_dir);
+  explicit RunLock(const std::filesystem::path& run_dir, const std::function<bool()>& give_up = nullptr);
   ~RunLock();
+  bool acquired() const { return fd_ >= 0; }
+  // Whether a live process holds the run lock of `run_dir` now (a worker runs the run).
+  static bool held(const std::filesystem::path& run_dir);
   RunLock(const RunLock&) = delete;
   RunLock& operator=(const RunLock&) = delete;
 

@@ -17,6 +17,7 @@
 #include <set>
 #include <sstream>
 
+#include "scene.h"
 #include "simulation.h"
 
 namespace segwave {
@@ -29,7 +30,7 @@ namespace fs = std::filesystem;
 // The schema: every key a sweep file accepts, with its canonical parameter key (engine/params.cpp)
 // where it is a parameter of the run, its TOML type and what is allowed.
 
-enum class Kind { real, int32, int64, uint64, boolean, integrator, string, sweep };
+enum class Kind { real, int32, int64, uint64, boolean, integrator, string, sweep, real_list };
 
 struct KeySpec {
   const char* path;       // dotted key in the sweep file
@@ -87,6 +88,10 @@ const KeySpec kKeys[] = {
     {"run.keep", "", Kind::int32, "an integer in [1, 1000]"},
     {"run.plateau_start", "", Kind::real, "a number in [0, plateau_end) [s]"},
     {"run.plateau_end", "", Kind::real, "a number in (plateau_start, duration] [s]"},
+    {"run.snapshot_interval", "", Kind::real, "a number >= 0 [s] (0 = off)"},
+    {"run.snapshot_times", "", Kind::real_list, "a list of times in [0, run.duration] [s], e.g. [1.3, 10.3, 30.5]"},
+    {"run.snapshot_ratios", "", Kind::real_list,
+     "a list of density ratios of this sweep, e.g. [0.5] (default: every run writes the snapshots)"},
     {"analysis.slice_width", "observe.segregation.slice_width", Kind::real, "a number in (0, drum.length] [m]"},
     {"analysis.rings", "observe.segregation.rings", Kind::int32, "an integer in [1, 1000]"},
     {"analysis.min_species_count", "observe.segregation.min_species_count", Kind::int32, "an integer >= 1"},
@@ -324,6 +329,7 @@ class Loader {
   std::optional<double> number(const std::string& path) const;
   std::optional<int64_t> integer(const std::string& path) const;
   std::optional<std::string> string(const std::string& path) const;
+  std::optional<std::vector<double>> numbers(const std::string& path) const;
   Place where(const std::string& path) const {
     const auto it = settings_.find(path);
     return it == settings_.end() ? Place{} : it->second.where;
@@ -340,6 +346,8 @@ class Loader {
   int read_replicas() const;
   std::map<std::string, std::string> base_parameters() const;
   void expand(Sweep& s);
+  void read_snapshot_ratios(Sweep& s, const std::vector<double>& ratios) const;
+  void check_fits(const SimulationParams& p, const AxisValues& axes);
   [[noreturn]] void fail_validation(const std::string& message, const AxisValues& axes) const;
   void check_stability(const SimulationParams& p, const AxisValues& axes) const;
   void check_grid_point(const Sweep& s, const SimulationParams& p, const AxisValues& axes) const;
@@ -354,6 +362,7 @@ class Loader {
   bool has_sweep_table_ = false;
   const toml::node* replicas_ = nullptr;
   std::vector<Axis> axes_;
+  std::set<std::string> placeable_;  // scene geometries already placed once by check_fits
 };
 
 void Loader::throw_collected() const {
@@ -470,6 +479,20 @@ bool Loader::check_type(const KeySpec& spec, const toml::node& v) {
       return true;
     case Kind::sweep:
       return true;
+    case Kind::real_list: {
+      const auto* a = v.as_array();
+      if (!a) return wrong();
+      for (std::size_t i = 0; i < a->size(); ++i) {
+        const toml::node& e = *a->get(i);
+        const bool finite_float = e.is_floating_point() && std::isfinite(e.as_floating_point()->get());
+        if (!e.is_integer() && !finite_float) {
+          error(place_of(e.source()), std::string(spec.path) + "[" + std::to_string(i) + "] = " + show(e) +
+                                          ": not a finite number; allowed: " + spec.allowed);
+          return false;
+        }
+      }
+      return true;
+    }
   }
   return true;
 }
@@ -534,6 +557,15 @@ std::optional<std::string> Loader::string(const std::string& path) const {
   const auto it = settings_.find(path);
   if (it == settings_.end()) return std::nullopt;
   return it->second.node->as_string()->get();
+}
+
+std::optional<std::vector<double>> Loader::numbers(const std::string& path) const {
+  const auto it = settings_.find(path);
+  if (it == settings_.end()) return std::nullopt;
+  std::vector<double> out;
+  for (const toml::node& e : *it->second.node->as_array())
+    out.push_back(e.is_integer() ? static_cast<double>(e.as_integer()->get()) : e.as_floating_point()->get());
+  return out;
 }
 
 // A number, a list of numbers or a range table; values sorted, without duplicates.
@@ -806,6 +838,17 @@ void Loader::read_run_settings(Sweep& s) const {
   get("run.duration", r.duration, false);
   get("run.checkpoint_interval", r.checkpoint_interval, true);
   get("run.checkpoint_wall", r.checkpoint_wall, true);
+  get("run.snapshot_interval", r.snapshot_interval, true);
+  if (const auto times = numbers("run.snapshot_times")) {
+    for (double t : *times)
+      if (!(t >= 0 && t <= r.duration))
+        fail(where("run.snapshot_times"), "run.snapshot_times: " + show(t) +
+                                              " is out of range; allowed: times in [0, run.duration = " +
+                                              show(r.duration) + "] [s]");
+    r.snapshot_times = *times;
+    std::sort(r.snapshot_times.begin(), r.snapshot_times.end());
+    r.snapshot_times.erase(std::unique(r.snapshot_times.begin(), r.snapshot_times.end()), r.snapshot_times.end());
+  }
   const auto start = number("run.plateau_start"), end = number("run.plateau_end");
   r.plateau_end = end.value_or(r.duration);
   r.plateau_start = start.value_or(r.plateau_end * (2.0 / 3.0));
@@ -952,9 +995,60 @@ void Loader::check_grid_point(const Sweep& s, const SimulationParams& p, const A
   }
 }
 
+void Loader::read_snapshot_ratios(Sweep& s, const std::vector<double>& ratios) const {
+  const auto only = numbers("run.snapshot_ratios");
+  if (!only) return;
+  const Place p = where("run.snapshot_ratios");
+  if (s.run.snapshot_times.empty() && !(s.run.snapshot_interval > 0))
+    fail(p, "run.snapshot_ratios is set but no snapshots are: allowed with run.snapshot_times or "
+            "run.snapshot_interval");
+  std::string listed;
+  for (double r : ratios) listed += (listed.empty() ? "" : ", ") + show(r);
+  for (double x : *only) {
+    const bool known = std::any_of(ratios.begin(), ratios.end(), [&](double r) { return std::abs(r - x) <= 1e-9 * r; });
+    if (!known)
+      fail(p, "run.snapshot_ratios: " + show(x) + " is not a density ratio of this sweep; allowed: " + listed);
+  }
+  s.run.snapshot_ratios = *only;
+}
+
+// Counts that cannot be placed in the drum are refused here, not found out by a failing run.
+void Loader::check_fits(const SimulationParams& p, const AxisValues& axes) {
+  const std::string geometry = text17(p.drum.radius) + " " + text17(p.drum.length) + " " +
+                               text17(p.scene.species[kSmall].diameter) + " " +
+                               text17(p.scene.species[kLarge].diameter) + " " + std::to_string(p.scene.n_total) + " " +
+                               std::to_string(p.scene.n_small) + " " + std::to_string(p.scene.n_large) + " " +
+                               text17(p.scene.fill_fraction) + " " + text17(p.scene.solid_fraction);
+  if (!placeable_.insert(geometry).second) return;
+  try {
+    place_particles(p);
+  } catch (const std::invalid_argument& e) {
+    std::string why = e.what();
+    if (why.rfind("scene: ", 0) == 0) why = why.substr(7);
+    Place at;
+    std::string key;
+    const std::pair<const char*, std::string> blamed[] = {
+        {"particles.n_small", std::to_string(p.scene.n_small)},   {"particles.n_large", std::to_string(p.scene.n_large)},
+        {"particles.n_total", std::to_string(p.scene.n_total)},   {"particles.fill_fraction", show(p.scene.fill_fraction)},
+        {"drum.radius", show(p.drum.radius)},                     {"drum.length", show(p.drum.length)}};
+    for (const auto& [k, value] : blamed) {
+      bool from_axis = false;
+      at = place_of_canonical(find_key(k)->canonical, from_axis);
+      if (at.line) {
+        key = std::string(k) + " = " + value;
+        break;
+      }
+    }
+    throw SweepError(this->at(at) + (key.empty() ? std::string() : key + ": ") + why +
+                     "; allowed: counts the drum holds (fewer particles, a larger drum, or n_total = 0 for counts "
+                     "from particles.fill_fraction)" + axes_context(axes));
+  }
+}
+
 void Loader::expand(Sweep& s) {
   const std::vector<double> ratios = read_ratios();
   const int replicas = read_replicas();
+  read_snapshot_ratios(s, ratios);
   // An axis and a fixed value of the same parameter contradict each other.
   for (const Axis& a : axes_) {
     const KeySpec* spec = find_canonical(a.canonical);
@@ -1002,7 +1096,10 @@ void Loader::expand(Sweep& s) {
         } catch (const std::invalid_argument& e) {
           fail_validation(e.what(), axis_values);
         }
-        if (r == 0) check_grid_point(s, params, axis_values);
+        if (r == 0) {
+          check_grid_point(s, params, axis_values);
+          check_fits(params, axis_values);
+        }
         RunSpec run{params, params_hash(params), ratio, r, axis_values};
         if (!keys.insert(run.key).second)
           throw SweepError(display_ + ": internal error: two runs of the sweep have the same parameters");

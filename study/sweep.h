@@ -8,22 +8,22 @@
 #include <utility>
 #include <vector>
 
+#include "job.h"
 #include "params.h"
 
 namespace segwave {
 
-// How long and how a run is driven; NOT part of the run key (extending `duration` continues
-// runs). Simulated seconds count from the start of the rotation (t = 0 after settling).
-struct RunSettings {
-  double duration = 60.0;            // simulated seconds after rotation starts [s]
-  double checkpoint_interval = 1.0;  // simulated seconds between checkpoints (0 = off) [s]
-  double checkpoint_wall = 600.0;    // wall-clock seconds between checkpoints (0 = off) [s]
-  int keep = 3;                      // checkpoints kept per run
+// How long and how a run is driven (job.h's JobSettings: the worker's options), plus how q_inf
+// is averaged and which runs write snapshots. NOT part of the run key.
+struct RunSettings : JobSettings {
   // q_inf averaging window [plateau_start, plateau_end] in simulated seconds. load_sweep always
   // resolves them: the file's values, else plateau_end = duration and plateau_start = the start
   // of the last third of [0, plateau_end]. -1 only in a default-constructed RunSettings.
   double plateau_start = -1;
   double plateau_end = -1;
+  // [run] snapshot_ratios: the density ratios whose runs write the snapshots of snapshot_times
+  // and snapshot_interval; empty = every run.
+  std::vector<double> snapshot_ratios;
 };
 
 struct RunSpec {

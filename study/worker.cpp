@@ -2,7 +2,9 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -125,71 +127,145 @@ void check_same_build(const std::string& hash, const CheckpointInfo& w, bool all
   log.line("warning: " + msg + "; resuming anyway (--allow-version-change)");
 }
 
+// The steps snapshots are due at: j * interval (like the samples) and the requested times.
+class SnapshotSchedule {
+ public:
+  SnapshotSchedule(const JobSettings& s, double dt) : interval_(s.snapshot_interval), dt_(dt) {
+    for (double t : s.snapshot_times) at_.push_back(std::llround(t / dt));
+    std::sort(at_.begin(), at_.end());
+  }
+  bool any() const { return interval_ > 0 || !at_.empty(); }
+  bool due(int64_t step) const {
+    if (std::binary_search(at_.begin(), at_.end(), step)) return true;
+    return interval_ > 0 && interval_step(first_interval_at_or_after(step)) == step;
+  }
+  // The first due step after `step` (INT64_MAX when none).
+  int64_t next_after(int64_t step) const {
+    int64_t best = std::numeric_limits<int64_t>::max();
+    const auto it = std::upper_bound(at_.begin(), at_.end(), step);
+    if (it != at_.end()) best = *it;
+    if (interval_ > 0) best = std::min(best, interval_step(first_interval_at_or_after(step + 1)));
+    return best;
+  }
+  // Requested times whose step lies before `step` (already passed when the run resumes there).
+  std::vector<int64_t> before(int64_t step) const {
+    std::vector<int64_t> out;
+    for (int64_t a : at_)
+      if (a < step) out.push_back(a);
+    return out;
+  }
+
+ private:
+  int64_t interval_step(int64_t j) const { return std::llround(static_cast<double>(j) * interval_ / dt_); }
+  int64_t first_interval_at_or_after(int64_t step) const {
+    int64_t j = std::max<int64_t>(0, static_cast<int64_t>(std::floor(static_cast<double>(step) * dt_ / interval_)) - 2);
+    while (interval_step(j) < step) ++j;
+    return j;
+  }
+  double interval_, dt_;
+  std::vector<int64_t> at_;
+};
+
 }  // namespace
 
-int run_worker(const WorkerOptions& o) {
-  if (!(o.duration > 0) || !std::isfinite(o.duration))
-    throw std::invalid_argument("--duration = " + fmt("%g", o.duration) + ": must be > 0 [s]");
-  if (o.checkpoint_interval < 0 || o.checkpoint_wall < 0)
-    throw std::invalid_argument("checkpoint intervals must be >= 0 (0 = off)");
-  if (o.keep < 1) throw std::invalid_argument("--keep = " + std::to_string(o.keep) + ": must be >= 1");
-  if (!(o.snapshot_interval >= 0) || !std::isfinite(o.snapshot_interval))
-    throw std::invalid_argument("--snapshot-interval = " + fmt("%g", o.snapshot_interval) +
-                                ": must be >= 0 [s] (0 = off)");
-
-  SimulationParams params = params_from_canonical_text(read_file(o.run_dir / kParamsFile));
-  params.numerics.threads = o.threads;
+int run_worker(const JobSpec& job) {
+  check_job(job);
+  const JobSettings& o = job.settings;
+  const RunDir dir(job.run_dir);
+  SimulationParams params = params_from_canonical_text(read_file(dir.params()));
+  params.numerics.threads = job.threads;
   validate(params);
   const std::string hash = params_hash(params);
+  // Signals are answered from here on, also while waiting for the run lock.
+  install_signal_handlers();
   // One worker per run at a time: a worker left over from a killed manager finishes its
   // checkpoint before a new one continues (the lock waits for it).
-  const RunLock lock(o.run_dir);
-  RunLog log(o.run_dir / kLogFile);
-  CheckpointStore store(o.run_dir, o.keep);
-
-  install_signal_handlers();
+  const RunLock lock(dir.path(), [] { return g_signal != 0; });
+  if (!lock.acquired()) return 128 + g_signal;
+  RunLog log(dir.run_log());
+  CheckpointStore store(dir.path(), o.keep);
+  std::filesystem::remove(dir.failed());  // an older attempt's; this one decides anew
 
   const auto wall0 = std::chrono::steady_clock::now();
   const auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
+  Progress who;
+  who.pid = getpid();
+  who.host = host_name();
+  if (const char* array = std::getenv("SLURM_ARRAY_JOB_ID"))
+    if (const char* task = std::getenv("SLURM_ARRAY_TASK_ID")) who.slurm_task = std::string(array) + "_" + task;
+  who.duration = o.duration;
 
   std::vector<std::string> warnings;
   CheckpointInfo written_by;
   std::optional<SimulationState> resumed = store.load_newest(hash, warnings, &written_by);
   for (const auto& w : warnings) log.line("warning: " + w);
-  if (resumed) check_same_build(hash, written_by, o.allow_version_change, log);
+  if (resumed) check_same_build(hash, written_by, job.allow_version_change, log);
   std::optional<Simulation> sim;
-  // Snapshot j at step llround(j * interval / dt), like the samples; each one refreshes the XDMF.
-  // Written before a checkpoint of the same step, so a resumed run has every snapshot up to its step.
-  int64_t next_snapshot = 0;
-  const auto snapshot_step = [&](int64_t j) {
-    return std::llround(static_cast<double>(j) * o.snapshot_interval / sim->constants().dt);
-  };
+  std::optional<SnapshotSchedule> snapshots;
+  // Each snapshot refreshes the XDMF. Written before a checkpoint of the same step, so a resumed
+  // run has every snapshot up to its step.
   const auto snapshot = [&] {
-    const std::filesystem::path file = write_snapshot(o.run_dir / kSnapshotDir, sim->state());
+    const std::filesystem::path file = write_snapshot(dir.snapshots(), sim->state());
     std::vector<std::string> skipped;
-    write_xdmf_series(o.run_dir / kSnapshotDir, &skipped);
+    write_xdmf_series(dir.snapshots(), &skipped);
     for (const auto& w : skipped) log.line("warning: " + w);
     log.line("snapshot " + file.filename().string() + " (t = " + fmt("%.6g", sim->state().time) + " s)");
-    while (snapshot_step(next_snapshot) <= sim->state().step) ++next_snapshot;
   };
   if (resumed) {
-    resumed->params.numerics.threads = o.threads;
+    resumed->params.numerics.threads = job.threads;
     sim.emplace(std::move(*resumed));
+    snapshots.emplace(o, sim->constants().dt);
     log.line("resumed from step " + std::to_string(sim->state().step) + " (t = " + fmt("%.6g", sim->state().time) +
              " s), engine " + engine_version() + " " + engine_git_commit() + ", pid " + std::to_string(getpid()));
+    for (int64_t step : snapshots->before(sim->state().step)) {
+      char name[64];
+      std::snprintf(name, sizeof name, "snapshot-%012lld.h5", static_cast<long long>(step));
+      if (!std::filesystem::exists(dir.snapshots() / name))
+        log.line("warning: the snapshot at step " + std::to_string(step) + " (t = " +
+                 fmt("%.6g", static_cast<double>(step) * sim->constants().dt) +
+                 " s) was requested after the run had passed it; it is not written");
+    }
   } else {
     log.line("new run " + hash + ", engine " + engine_version() + " " + engine_git_commit() + ", pid " +
              std::to_string(getpid()));
+    Progress placing = who;
+    placing.phase = Phase::placing;
+    placing.updated = unix_time();
+    write_progress(dir.path(), placing);
     sim.emplace(place_particles(params));
-    const SettleReport rep = settle(*sim);
+    // Settling answers signals at each of its checks (every 200 steps) and reports its progress.
+    double last_settle_progress = -1e9;
+    const SettleReport rep = settle(
+        *sim,
+        [&](const SettleReport& r) {
+          if (wall() - last_settle_progress < 2.0) return;
+          last_settle_progress = wall();
+          Progress p = who;
+          p.phase = Phase::settling;
+          p.settle_time = r.time;
+          p.settle_value = r.ke_per_particle;
+          p.settle_threshold = r.ke_threshold;
+          p.updated = unix_time();
+          write_progress(dir.path(), p);
+        },
+        [] { return g_signal != 0; });
+    if (rep.stopped) {
+      const int sig = g_signal;
+      log.line(std::string("interrupted while settling: ") + signal_label(sig) + " (at " + fmt("%.4g", rep.time) +
+               " s simulated; no checkpoint: settling starts again from the placement, with the same bits)");
+      Progress p = who;
+      p.phase = Phase::interrupted;
+      p.updated = unix_time();
+      write_progress(dir.path(), p);
+      return 128 + sig;
+    }
     log.line("settled " + std::to_string(sim->state().size()) + " particles in " + fmt("%.4g", rep.time) +
              " s simulated (" + std::to_string(rep.steps) + " steps)");
+    snapshots.emplace(o, sim->constants().dt);
     record_sample(*sim);  // t = 0
-    if (o.snapshot_interval > 0) snapshot();
+    if (snapshots->due(0)) snapshot();
     store.write(sim->state());
   }
-  if (o.snapshot_interval > 0)
-    while (snapshot_step(next_snapshot) <= sim->state().step) ++next_snapshot;
   for (const auto& w : sim->warnings()) log.line(w);
 
   const double dt = sim->constants().dt;
@@ -199,11 +275,6 @@ int run_worker(const WorkerOptions& o) {
   const auto sample_step = [&](std::size_t j) { return std::llround(static_cast<double>(j) * sample_interval / dt); };
   const double n = static_cast<double>(sim->state().size());
 
-  Progress who;
-  who.pid = getpid();
-  who.host = host_name();
-  if (const char* job = std::getenv("SLURM_ARRAY_JOB_ID"))
-    if (const char* task = std::getenv("SLURM_ARRAY_TASK_ID")) who.slurm_task = std::string(job) + "_" + task;
   const int64_t start_step = sim->state().step;
   const double run_wall0 = wall();
   double last_ckpt_wall = run_wall0;
@@ -217,12 +288,11 @@ int run_worker(const WorkerOptions& o) {
     p.step = s.step;
     p.total_steps = total_steps;
     p.time = s.time;
-    p.duration = o.duration;
     p.particle_steps_per_s = rate * n;
     p.eta_s = rate > 0 ? static_cast<double>(total_steps - s.step) / rate : Progress::kUnknown;
     p.samples = static_cast<int64_t>(s.observations.samples());
     p.updated = unix_time();
-    write_progress(o.run_dir, p);
+    write_progress(dir.path(), p);
   };
   const auto checkpoint = [&](const char* why) {
     const std::filesystem::path file = store.write(sim->state());
@@ -248,12 +318,12 @@ int run_worker(const WorkerOptions& o) {
     int64_t until = std::min(total_steps, sim->state().step + kMaxChunk);
     const int64_t next_sample = static_cast<int64_t>(sample_step(sim->state().observations.samples()));
     if (next_sample > sim->state().step) until = std::min(until, next_sample);
-    if (o.snapshot_interval > 0) until = std::min(until, std::max<int64_t>(sim->state().step + 1, snapshot_step(next_snapshot)));
+    until = std::min(until, snapshots->next_after(sim->state().step));
     if (ckpt_steps > 0) until = std::min(until, (sim->state().step / ckpt_steps + 1) * ckpt_steps);
     sim->run(until - sim->state().step);
     const SimulationState& s = sim->state();
     if (s.step == sample_step(s.observations.samples())) record_sample(*sim);
-    if (o.snapshot_interval > 0 && s.step == snapshot_step(next_snapshot)) snapshot();
+    if (snapshots->due(s.step)) snapshot();
     const bool on_interval = ckpt_steps > 0 && s.step % ckpt_steps == 0;
     const bool on_wall = o.checkpoint_wall > 0 && wall() - last_ckpt_wall >= o.checkpoint_wall;
     if ((on_interval || on_wall) && s.step < total_steps) checkpoint(on_interval ? "interval" : "wall clock");

@@ -4,6 +4,7 @@ add_executable(segwave_e2e_tests
   test_worker_restart.cpp
   test_study.cpp
   test_manager_process.cpp
+  test_study_runner.cpp
   test_bench.cpp
   test_observe.cpp
 )
