@@ -443,6 +443,11 @@ int study_status(const fs::path& sweep_file) {
                 sweep.runs[k].replica, v.shown.c_str(), 100.0 * v.progress, v.time, q, slurm_column.c_str());
     const std::string error = !v.error.empty() ? v.error : db.status == RunStatus::failed ? db.error : "";
     if (v.status == RunStatus::failed && !error.empty()) std::printf("    error: %s\n", error.c_str());
+    if (v.status == RunStatus::failed) {
+      std::string logs = RunDir(cat.run_dir(k)).worker_log().string();
+      if (const auto it = slurm.by_key.find(sweep.runs[k].key); it != slurm.by_key.end()) logs += ", " + it->second.log;
+      std::printf("    logs: %s\n", logs.c_str());
+    }
     if (!v.progress_error.empty()) std::printf("    progress unreadable: %s\n", v.progress_error.c_str());
   }
   if (slurm.submitted) {

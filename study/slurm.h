@@ -42,6 +42,7 @@ struct SlurmTask {
   std::string state;   // squeue's state while queued, else sacct's (PENDING, RUNNING, COMPLETED, ...)
   std::string detail;  // squeue's reason while pending, sacct's exit code "code:signal" after
   bool queued = false; // still in the queue (pending, running, requeued, completing)
+  std::string log;     // Slurm's output file of the task (task-<i>.out of its submission)
 };
 struct SlurmView {
   bool submitted = false;                  // the study has Slurm submissions

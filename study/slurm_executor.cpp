@@ -428,6 +428,8 @@ class SlurmExecutor final : public Executor {
     const auto acct = accounted(arrays, nullptr);
     for (const std::string& id : gone) {
       const Tracked t = tracked_.at(id);
+      // It ran between two looks at the queue: it started, then ended.
+      if (!t.started) events.push_back({ExecutorEvent::Kind::started, t.run, {}});
       tracked_.erase(id);
       running_now_.erase(t.run);
       ExecutorEvent e{ExecutorEvent::Kind::ended, t.run, {}};
@@ -547,6 +549,7 @@ SlurmView slurm_view(const Sweep& sweep) {
     for (const auto& [task, key] : s.keys) {
       SlurmTask t;
       t.task = (s.array_id.empty() ? "?" : s.array_id) + "_" + std::to_string(task);
+      t.log = (s.dir / ("task-" + std::to_string(task) + ".out")).string();
       bool known = false;
       if (queued)
         for (const QueuedTask& q : *queued)

@@ -17,8 +17,14 @@ namespace segwave::e2e {
 
 Child spawn(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env,
             const SpawnOptions& options) {
+  // `env` adds to the environment and replaces what it names.
   std::vector<std::string> envs;
-  for (char** e = environ; *e; ++e) envs.emplace_back(*e);
+  for (char** e = environ; *e; ++e) {
+    const std::string entry(*e), name = entry.substr(0, entry.find('=') + 1);
+    bool replaced = false;
+    for (const auto& x : env) replaced = replaced || x.rfind(name, 0) == 0;
+    if (!replaced) envs.push_back(entry);
+  }
   envs.insert(envs.end(), env.begin(), env.end());
   std::vector<char*> argv, envp;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));

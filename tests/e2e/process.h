@@ -18,7 +18,7 @@ struct SpawnOptions {
 };
 
 // Starts `args[0]` with `args`, stdout and stderr appended to `log`, with `env` added to the
-// environment ("NAME=value").
+// environment ("NAME=value"; replacing a variable of that name).
 Child spawn(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {},
             const SpawnOptions& options = {});
 
