@@ -20,6 +20,15 @@ bool parse_options(const std::string& command, const std::vector<std::string>& a
 // 17 significant digits: parses back to the same double.
 std::string format_double(double v);
 
+// `digits` significant digits, as %g writes them (for messages and tables).
+std::string format_g(double v, int digits = 6);
+
+// This machine's host name ("?" when unknown).
+std::string host_name();
+
+// `s` without trailing newlines and spaces.
+std::string trim_end(std::string s);
+
 // "SIGTERM", "SIGKILL", ... ("signal" for the rare ones).
 const char* signal_name(int sig);
 

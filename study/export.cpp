@@ -30,11 +30,6 @@ namespace {
 constexpr const char* kExportManifest = "segwave-export.txt";
 constexpr const char* kExportFormat = "segwave export 1";
 
-std::string host_name() {
-  char buf[256] = {};
-  return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");
-}
-
 // The newest checkpoint of a run directory that reads and verifies, and its step.
 std::optional<std::pair<fs::path, int64_t>> newest_intact(const fs::path& dir, const std::string& key,
                                                           std::vector<std::string>& warnings) {

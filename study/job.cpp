@@ -6,27 +6,12 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#include "cli_util.h"
 #include "sweep.h"
 
 namespace po = boost::program_options;
 
 namespace segwave {
-
-namespace {
-
-std::string text17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
-std::string brief(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
-}  // namespace
 
 JobSpec job_of(const Sweep& sweep, std::size_t run, int threads, bool allow_version_change) {
   const RunSpec& r = sweep.runs.at(run);
@@ -51,16 +36,16 @@ std::vector<std::string> worker_arguments(const JobSpec& job) {
   std::vector<std::string> args = {"worker",
                                    job.run_dir.string(),
                                    "--duration",
-                                   text17(s.duration),
+                                   format_double(s.duration),
                                    "--checkpoint-interval",
-                                   text17(s.checkpoint_interval),
+                                   format_double(s.checkpoint_interval),
                                    "--checkpoint-wall",
-                                   text17(s.checkpoint_wall),
+                                   format_double(s.checkpoint_wall),
                                    "--keep",
                                    std::to_string(s.keep),
                                    "--threads",
                                    std::to_string(job.threads)};
-  if (s.snapshot_interval > 0) args.insert(args.end(), {"--snapshot-interval", text17(s.snapshot_interval)});
+  if (s.snapshot_interval > 0) args.insert(args.end(), {"--snapshot-interval", format_double(s.snapshot_interval)});
   if (!s.snapshot_times.empty()) args.insert(args.end(), {"--snapshot-times", format_times(s.snapshot_times)});
   if (job.allow_version_change) args.push_back("--allow-version-change");
   return args;
@@ -89,24 +74,24 @@ void add_worker_options(po::options_description& desc, JobSpec& job, std::string
 void check_job(const JobSpec& job) {
   const JobSettings& s = job.settings;
   if (!(s.duration > 0) || !std::isfinite(s.duration))
-    throw std::invalid_argument("--duration = " + brief(s.duration) + ": must be > 0 [s]");
+    throw std::invalid_argument("--duration = " + format_g(s.duration) + ": must be > 0 [s]");
   if (!(s.checkpoint_interval >= 0) || !std::isfinite(s.checkpoint_interval))
-    throw std::invalid_argument("--checkpoint-interval = " + brief(s.checkpoint_interval) + ": must be >= 0 [s] (0 = off)");
+    throw std::invalid_argument("--checkpoint-interval = " + format_g(s.checkpoint_interval) + ": must be >= 0 [s] (0 = off)");
   if (!(s.checkpoint_wall >= 0) || !std::isfinite(s.checkpoint_wall))
-    throw std::invalid_argument("--checkpoint-wall = " + brief(s.checkpoint_wall) + ": must be >= 0 [s] (0 = off)");
+    throw std::invalid_argument("--checkpoint-wall = " + format_g(s.checkpoint_wall) + ": must be >= 0 [s] (0 = off)");
   if (s.keep < 1) throw std::invalid_argument("--keep = " + std::to_string(s.keep) + ": must be >= 1");
   if (!(s.snapshot_interval >= 0) || !std::isfinite(s.snapshot_interval))
-    throw std::invalid_argument("--snapshot-interval = " + brief(s.snapshot_interval) + ": must be >= 0 [s] (0 = off)");
+    throw std::invalid_argument("--snapshot-interval = " + format_g(s.snapshot_interval) + ": must be >= 0 [s] (0 = off)");
   if (job.threads < 0) throw std::invalid_argument("--threads = " + std::to_string(job.threads) + ": must be >= 0");
   for (double t : s.snapshot_times)
     if (!(t >= 0) || !(t <= s.duration))
-      throw std::invalid_argument("--snapshot-times: " + brief(t) + " is outside [0, --duration = " + brief(s.duration) +
+      throw std::invalid_argument("--snapshot-times: " + format_g(t) + " is outside [0, --duration = " + format_g(s.duration) +
                                   "] [s]");
 }
 
 std::string format_times(const std::vector<double>& times) {
   std::string out;
-  for (double t : times) out += (out.empty() ? "" : ",") + text17(t);
+  for (double t : times) out += (out.empty() ? "" : ",") + format_double(t);
   return out;
 }
 

@@ -62,12 +62,6 @@ void install_manager_signals() {
 
 bool force_stop() { return g_quit != 0 || g_interrupts >= 2; }
 
-std::string sig_digits(double v, int digits) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
-
 const char* status_name(RunStatus s) { return db::run_status_name(s); }
 
 // One line of the live display for a run whose worker is active, from its progress.txt.
@@ -83,15 +77,10 @@ std::string progress_line(const RunSpec& run, double duration, const fs::path& r
                   p->settle_time, p->settle_value, p->settle_threshold);
     return head + std::string(line);
   }
-  const std::string speed = std::isfinite(p->particle_steps_per_s) ? sig_digits(p->particle_steps_per_s, 4) : "?";
+  const std::string speed = std::isfinite(p->particle_steps_per_s) ? format_g(p->particle_steps_per_s, 4) : "?";
   std::snprintf(line, sizeof line, "t = %8.3f / %g s  %s particle-steps/s  ETA %s\n", p->time, duration, speed.c_str(),
                 std::isfinite(p->eta_s) ? format_duration(p->eta_s).c_str() : "?");
   return head + std::string(line);
-}
-
-std::string trimmed(std::string s) {
-  while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ')) s.pop_back();
-  return s;
 }
 
 // Why a run failed: what the worker's current attempt said, else what the run directory
@@ -101,7 +90,7 @@ std::string failure_reason(const WorkerEnd& end, const fs::path& run_dir) {
   std::error_code ec;
   if (fs::exists(RunDir(run_dir).failed(), ec)) {
     try {
-      const std::string text = trimmed(read_text_file(RunDir(run_dir).failed()));
+      const std::string text = trim_end(read_text_file(RunDir(run_dir).failed()));
       if (!text.empty()) return text;
     } catch (const std::exception&) {
     }
@@ -125,7 +114,7 @@ int run_study(const ManagerOptions& o) {
   if (jobs < 1) throw std::invalid_argument("--jobs = " + std::to_string(jobs) + ": must be >= 1");
   if (threads < 1) throw std::invalid_argument("--threads = " + std::to_string(threads) + ": must be >= 1");
   if (!(o.stop_timeout >= 0) || !std::isfinite(o.stop_timeout))
-    throw std::invalid_argument("--stop-timeout = " + sig_digits(o.stop_timeout, 6) + ": must be >= 0 [s] (0 = none)");
+    throw std::invalid_argument("--stop-timeout = " + format_g(o.stop_timeout, 6) + ": must be >= 0 [s] (0 = none)");
   const bool slurm = o.executor == "slurm";
   if (!slurm && o.executor != "local")
     throw std::invalid_argument("--executor = \"" + o.executor + "\": allowed: local, slurm");
@@ -138,6 +127,12 @@ int run_study(const ManagerOptions& o) {
   // could create it, migrate it, or reset the write-ahead log of the one that runs).
   Catalogue::prepare_output(sweep);
   StudyLock lock(sweep.output_dir);
+  if (!slurm)
+    if (const std::vector<std::string> queued = slurm_queued_tasks(sweep); !queued.empty())
+      throw std::invalid_argument("this study has " + std::to_string(queued.size()) + " task(s) in the Slurm queue (" +
+                                  queued.front() + (queued.size() > 1 ? ", ..." : "") +
+                                  "); running it here too would compute those runs twice: wait for them "
+                                  "(`study run --executor slurm --wait`), or `scancel` them first");
   Catalogue cat(sweep, /*create=*/true);
   cat.record_study();
   install_manager_signals();
@@ -381,7 +376,7 @@ LiveRun live_run(const Sweep& sweep, std::size_t k, const fs::path& dir, const s
     }
   } else if (!st.failure.empty()) {
     v.status = RunStatus::failed;
-    v.error = trimmed(st.failure);
+    v.error = trim_end(st.failure);
   } else if (st.newest) {
     v.status = RunStatus::interrupted;
   }
@@ -391,11 +386,6 @@ LiveRun live_run(const Sweep& sweep, std::size_t k, const fs::path& dir, const s
     if (p->phase == Phase::settling && std::isfinite(p->settle_time)) v.time = p->settle_time;
   }
   return v;
-}
-
-std::string this_host() {
-  char buf[256] = {};
-  return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");
 }
 
 }  // namespace
@@ -416,7 +406,7 @@ int study_status(const fs::path& sweep_file) {
   Catalogue cat(sweep, /*create=*/false);  // "no results yet" when there is no database
   std::optional<Catalogue> writer;
   if (lock) writer.emplace(sweep, /*create=*/true);
-  const std::string host = this_host();
+  const std::string host = host_name();
   const SlurmView slurm = slurm_view(sweep);
   std::vector<LiveRun> live;
   for (std::size_t k = 0; k < sweep.runs.size(); ++k) {

@@ -33,16 +33,7 @@ constexpr double kAbsurdSeconds = 7 * 86400.0;
 const char* kPairName[3] = {"small-small", "small-large", "large-large"};
 const char* kWallName[2] = {"small-wall", "large-wall"};
 
-std::string g(double v, int digits = 3) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
-
-std::string hostname() {
-  char buf[256] = {};
-  return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");
-}
+std::string g(double v, int digits = 3) { return format_g(v, digits); }
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -53,7 +44,7 @@ double median(std::vector<double> v) {
 
 // The calibration's key: a speed measured by another build, host or thread count is not reused.
 std::string calibration_key(int threads) {
-  return "host = " + hostname() + "\nbuild = " + engine_git_commit() + " " + engine_build_flags() +
+  return "host = " + host_name() + "\nbuild = " + engine_git_commit() + " " + engine_build_flags() +
          "\nthreads = " + std::to_string(threads) + "\n";
 }
 
@@ -169,8 +160,9 @@ Plan make_plan(const Sweep& sweep, int threads, int jobs, const Catalogue* catal
       const std::size_t k = first_todo.value_or(0);
       plan.speed_source = "a calibration just now: run " + sweep.runs[k].key + "'s placed bed stepped for " +
                           g(kCalibrationSeconds, 2) + " s on " + std::to_string(threads) +
-                          " thread(s) (a falling bed has fewer contacts than a flowing one: optimistic, by about "
-                          "2x on examples/tiny.toml; runs' own speeds replace it once they have rotated)";
+                          " thread(s) (a falling bed has fewer contacts than a flowing one: optimistic, by 1.5x "
+                          "to 2.3x where measured, docs/cluster.md; the runs' own speeds replace it once they have "
+                          "rotated)";
       if (fs::is_directory(sweep.output_dir, ec)) {
         try {
           write_file_atomic(cache, key + "particle_steps_per_s = " + g(plan.speed, 6) + "\n");

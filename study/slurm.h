@@ -36,6 +36,10 @@ void check_slurm(const SlurmOptions& options);
 // `wall_s`: the longest estimated task (for --time when options.time is "").
 std::unique_ptr<Executor> make_slurm_executor(const Sweep& sweep, const SlurmOptions& options, double wall_s);
 
+// The study's tasks in the Slurm queue ("<array>_<task>"); empty when it has never submitted any
+// or squeue cannot be asked. The local executor refuses to run a study with tasks queued.
+std::vector<std::string> slurm_queued_tasks(const Sweep& sweep);
+
 // What Slurm says about the study's runs, for `study status`.
 struct SlurmTask {
   std::string task;    // "<array job>_<task>"

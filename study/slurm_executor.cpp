@@ -530,6 +530,14 @@ std::unique_ptr<Executor> make_slurm_executor(const Sweep& sweep, const SlurmOpt
   return std::make_unique<SlurmExecutor>(sweep, options, wall_s);
 }
 
+std::vector<std::string> slurm_queued_tasks(const Sweep& sweep) {
+  std::vector<std::string> out;
+  if (load_submissions(sweep).empty() || on_path("squeue").empty()) return out;
+  if (const auto queued = queued_tasks(sweep, nullptr))
+    for (const QueuedTask& t : *queued) out.push_back(t.array_id + "_" + std::to_string(t.task));
+  return out;
+}
+
 SlurmView slurm_view(const Sweep& sweep) {
   SlurmView v;
   const std::vector<Submission> subs = load_submissions(sweep);

@@ -93,11 +93,6 @@ double unix_time() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-std::string host_name() {
-  char buf[256] = {};
-  return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");
-}
-
 // A resumed run continues under the build that wrote its checkpoint only: the same version, git
 // commit and build flags (another build may round differently: "same inputs, same bits" would no
 // longer hold across the resume), unless --allow-version-change.

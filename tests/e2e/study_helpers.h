@@ -35,6 +35,9 @@ std::vector<pid_t> find_workers(const std::filesystem::path& dir);
 // The first of them; -1 if none.
 pid_t find_worker(const std::filesystem::path& dir);
 
+// How often `word` occurs in `text`.
+int count_of(const std::string& text, const std::string& word);
+
 // Calls `done` every 5 ms until it returns true (then true) or `seconds` have passed (false).
 bool wait_until(double seconds, const std::function<bool()>& done);
 

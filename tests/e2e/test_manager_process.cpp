@@ -55,12 +55,6 @@ std::string status_of(const fs::path& d) {
   return slurp_file(d / "status.out");
 }
 
-int count_of(const std::string& text, const std::string& word) {
-  int n = 0;
-  for (std::size_t at = text.find(word); at != std::string::npos; at = text.find(word, at + 1)) ++n;
-  return n;
-}
-
 }  // namespace
 
 TEST(ManagerSignals, RepeatedSigtermsToTheManagerAndEveryWorkerStillCheckpointEachRun) {

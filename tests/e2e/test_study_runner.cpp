@@ -53,12 +53,6 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-int count_of(const std::string& text, const std::string& word) {
-  int n = 0;
-  for (std::size_t at = text.find(word); at != std::string::npos; at = text.find(word, at + 1)) ++n;
-  return n;
-}
-
 }  // namespace
 
 TEST(WorkerPhases, SignalsWhileSettlingAreAnsweredWithinTwoSecondsWithoutACheckpoint) {
@@ -203,6 +197,15 @@ TEST(StudyPlan, ListsEveryRunsCostAndNamesAnAbsurdOne) {
       << plan;
   EXPECT_EQ(count_of(plan, "warning: run "), 1) << plan;
   EXPECT_FALSE(fs::exists(d / "tiny-results")) << "study plan created the output directory";
+  // `study run` says so before it starts (then it is stopped: that run would take days).
+  Child c = spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string()}, (d / "run.out").string());
+  ASSERT_TRUE(wait_until(60, [&] { return slurp_file(d / "run.out").find("started run") != std::string::npos; }));
+  kill(c.pid, SIGTERM);
+  EXPECT_EQ(wait_exit(c), 128 + SIGTERM) << slurp_file(d / "run.out");
+  const std::string run = slurp_file(d / "run.out");
+  const std::size_t warned = run.find("warning: run " + sweep.runs[0].key + " (ratio 1e-09, replica 0)");
+  EXPECT_NE(warned, std::string::npos) << run;
+  EXPECT_LT(warned, run.find("started run")) << run;
 }
 
 TEST(StudyPlan, StudyRunPrintsTheTotalFirstAndAfterwardsUsesTheRunsRecordedSpeeds) {

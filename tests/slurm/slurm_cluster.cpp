@@ -1,5 +1,7 @@
 #include "slurm_cluster.h"
 
+#include "study_helpers.h"
+
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
@@ -62,15 +64,6 @@ bool port_open(int port) {
   return ok;
 }
 
-bool wait_for(double seconds, const std::function<bool()>& done) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (std::chrono::steady_clock::now() < end) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return done();
-}
-
 // Starts `args` (looked up on PATH) with stdout and stderr to `log`; returns its pid.
 pid_t start(const std::vector<std::string>& args, const fs::path& log) {
   std::vector<char*> argv;
@@ -109,7 +102,7 @@ pid_t pid_in(const fs::path& file) {
 void stop_pid(pid_t pid, double seconds) {
   if (pid <= 0 || kill(pid, 0) != 0) return;
   kill(pid, SIGTERM);
-  if (!wait_for(seconds, [&] {
+  if (!wait_until(seconds, [&] {
         waitpid(pid, nullptr, WNOHANG);  // our own child (mariadbd): reap it
         return kill(pid, 0) != 0;
       })) {
@@ -165,7 +158,7 @@ SlurmCluster::SlurmCluster() {
                                "--innodb-buffer-pool-size=16M", "--innodb-log-file-size=8M",
                                "--pid-file=" + (dir_ / "mariadbd.pid").string()},
                               log / "mariadbd.log"));
-  if (!wait_for(30, [&] { return port_open(db_port); })) fail("mariadbd did not listen", log / "mariadbd.log");
+  if (!wait_until(30, [&] { return port_open(db_port); })) fail("mariadbd did not listen", log / "mariadbd.log");
 
   const std::string auth = "AuthType=auth/munge\nAuthInfo=socket=" + munge_socket.string() + "\n";
   {
@@ -198,11 +191,11 @@ SlurmCluster::SlurmCluster() {
   }
   setenv("SLURM_CONF", conf().c_str(), 1);  // for this process and every `study` it starts
   if (run({"slurmdbd"}, log / "slurmdbd.out") != 0) fail("slurmdbd did not start", log / "slurmdbd.out");
-  if (!wait_for(30, [&] { return port_open(dbd_port); })) fail("slurmdbd did not listen", log / "slurmdbd.log");
+  if (!wait_until(30, [&] { return port_open(dbd_port); })) fail("slurmdbd did not listen", log / "slurmdbd.log");
   if (run({"slurmctld"}, log / "slurmctld.out") != 0) fail("slurmctld did not start", log / "slurmctld.out");
-  if (!wait_for(30, [&] { return port_open(ctld_port); })) fail("slurmctld did not listen", log / "slurmctld.log");
+  if (!wait_until(30, [&] { return port_open(ctld_port); })) fail("slurmctld did not listen", log / "slurmctld.log");
   if (run({"slurmd", "-N", kNode}, log / "slurmd.out") != 0) fail("slurmd did not start", log / "slurmd.out");
-  if (!wait_for(60, [&] {
+  if (!wait_until(60, [&] {
         const std::string state = command({"sinfo", "-h", "-n", kNode, "-o", "%T"});
         return state.rfind("idle", 0) == 0;
       }))
@@ -224,7 +217,7 @@ void SlurmCluster::stop() {
     // Every job of the cluster cancelled and gone before its daemons stop.
     std::istringstream ids(command({"squeue", "-h", "-o", "%A"}));
     for (std::string id; ids >> id;) command({"scancel", id});
-    wait_for(30, [&] { return command({"squeue", "-h", "-o", "%A"}).empty(); });
+    wait_until(30, [&] { return command({"squeue", "-h", "-o", "%A"}).empty(); });
     command({"scontrol", "shutdown"});
   }
   // Every daemon asked to stop at once, then waited for (SIGKILL after a while).

@@ -62,12 +62,6 @@ const SlurmCluster& cluster() {
 
 std::string slurp_file(const fs::path& p) { return slurp(p.string()); }
 
-int count_of(const std::string& text, const std::string& word) {
-  int n = 0;
-  for (std::size_t at = text.find(word); at != std::string::npos; at = text.find(word, at + 1)) ++n;
-  return n;
-}
-
 std::string array_of(const fs::path& d, const std::string& submission = "0001") {
   std::string id = slurp_file(d / "tiny-results" / "slurm" / submission / "job_id");
   while (!id.empty() && id.back() == '\n') id.pop_back();
@@ -215,6 +209,10 @@ TEST(Slurm, StudyRunAgainWhileTasksAreQueuedSubmitsNothingNew) {
   EXPECT_NE(again.find("nothing new to submit"), std::string::npos) << again;
   EXPECT_FALSE(fs::exists(d / "tiny-results" / "slurm" / "0002")) << again;
   for (const QueueLine& q : queue()) EXPECT_EQ(q.task.rfind(array + "_", 0), 0u) << q.task;
+  // Nor does the local executor take runs that wait in the queue.
+  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string()}, "local.out"), 2) << slurp_file(d / "local.out");
+  EXPECT_NE(slurp_file(d / "local.out").find("task(s) in the Slurm queue"), std::string::npos)
+      << slurp_file(d / "local.out");
   // A third `study run`, with --wait: still nothing new; it watches the queued tasks to the end.
   std::vector<std::string> wait = run;
   wait.push_back("--wait");
