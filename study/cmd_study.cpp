@@ -1,4 +1,6 @@
 // `study run`, `study status`, `study query`, `study reindex`: the study manager's commands.
+#include <cmath>
+
 #include "cli_util.h"
 #include "manager.h"
 #include "plan.h"
@@ -40,14 +42,18 @@ int cmd_run(const std::vector<std::string>& args) {
       ("slurm-arg", po::value(&o.slurm.extra)->composing(), "slurm: one more sbatch argument, as is (repeatable)")
       ("signal", po::value(&o.slurm.signal)->default_value(o.slurm.signal),
        "slurm: sbatch --signal; the worker checkpoints and stops on USR1, and the task requeues itself")
-      ("wait", po::bool_switch(&o.wait), "slurm: watch the tasks, ingest their results, return when all have ended");
+      ("wait", po::bool_switch(&o.wait), "slurm: watch the tasks, ingest their results, return when all have ended")
+      ("slurm-poll", po::value(&o.slurm.poll_seconds)->default_value(o.slurm.poll_seconds),
+       "slurm: with --wait, ask squeue / sacct at most every this many seconds");
   po::variables_map vm;
   const auto pos = positional("sweep");
   if (!parse_options("run", args, desc, vm, &pos)) return 0;
   if (o.executor != "slurm")
-    for (const char* k : {"partition", "time", "account", "slurm-arg", "wait"})
+    for (const char* k : {"partition", "time", "account", "slurm-arg", "wait", "slurm-poll"})
       if (vm.count(k) && !vm[k].defaulted() && (std::string(k) != "wait" || o.wait))
         throw UsageError(std::string("--") + k + ": only with --executor slurm");
+  if (!(o.slurm.poll_seconds >= 0.1) || !std::isfinite(o.slurm.poll_seconds))
+    throw UsageError("--slurm-poll = " + std::to_string(o.slurm.poll_seconds) + ": must be >= 0.1 [s]");
   if (o.jobs < 0) throw UsageError("--jobs = " + std::to_string(o.jobs) + ": must be >= 0");
   if (o.threads < 0) throw UsageError("--threads = " + std::to_string(o.threads) + ": must be >= 0");
   o.sweep_file = sweep;

@@ -86,7 +86,7 @@ std::string progress_line(const RunSpec& run, double duration, const fs::path& r
 // Why a run failed: what the worker's current attempt said, else what the run directory
 // recorded, else how the worker ended.
 std::string failure_reason(const WorkerEnd& end, const fs::path& run_dir) {
-  if (!end.reason.empty()) return end.reason;
+  if (!end.reason.empty()) return end.detail.empty() ? end.reason : end.reason + " (" + end.detail + ")";
   std::error_code ec;
   if (fs::exists(RunDir(run_dir).failed(), ec)) {
     try {
@@ -396,8 +396,10 @@ int study_status(const fs::path& sweep_file) {
   std::error_code ec;
   // Ingest what the run directories say (workers never write the database) unless another
   // `study` process holds the study: a running manager ingests by itself.
+  // (A study that cannot be written here, e.g. results read from a read-only copy, is shown
+  // without ingesting.)
   std::optional<StudyLock> lock;
-  if (fs::exists(db_file, ec)) {
+  if (fs::exists(db_file, ec) && ::access(sweep.output_dir.c_str(), W_OK) == 0 && ::access(db_file.c_str(), W_OK) == 0) {
     try {
       lock.emplace(sweep.output_dir);
     } catch (const std::invalid_argument&) {

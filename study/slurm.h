@@ -21,7 +21,7 @@ struct SlurmOptions {
   std::string signal = "B:USR1@120"; // --signal: the worker checkpoints and stops on USR1
   int jobs = 1;                      // tasks at once: the array's %N
   int threads = 1;                   // --cpus-per-task and the worker's --threads
-  double poll_seconds = 2.0;         // squeue / sacct at most this often (--wait)
+  double poll_seconds = 30.0;        // --slurm-poll: squeue / sacct at most this often (--wait)
 };
 
 // The --time of an array whose longest task is estimated at `wall_s`: 1.5 x the estimate plus

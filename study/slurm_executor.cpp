@@ -427,6 +427,9 @@ class SlurmExecutor final : public Executor {
     arrays.erase(std::unique(arrays.begin(), arrays.end()), arrays.end());
     const auto acct = accounted(arrays, nullptr);
     for (const std::string& id : gone) {
+      // slurmctld hands a finished task to the accounting database a little later: give sacct
+      // two more looks before the end is taken without its exit code.
+      if (acct && !acct->count(id) && ++tracked_.at(id).looks_without_record < 3) continue;
       const Tracked t = tracked_.at(id);
       // It ran between two looks at the queue: it started, then ended.
       if (!t.started) events.push_back({ExecutorEvent::Kind::started, t.run, {}});
@@ -467,6 +470,7 @@ class SlurmExecutor final : public Executor {
     std::size_t run = 0;
     std::string key;
     bool started = false;
+    int looks_without_record = 0;  // polls since it left the queue without a sacct record
   };
 
   void track(const std::string& array_id, int task, const std::string& key) {
@@ -573,7 +577,7 @@ SlurmView slurm_view(const Sweep& sweep) {
           t.detail = a->second.exit_code;
           known = true;
         }
-      if (!known) t.state = "?";
+      if (!known) t.state = acct ? "ENDED (no sacct record yet)" : "ENDED";
       v.by_key[key] = t;
     }
   }

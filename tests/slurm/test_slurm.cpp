@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <thread>
@@ -83,16 +84,43 @@ std::vector<QueueLine> queue() {
 }
 
 // A requeued task waits for its begin time (Slurm holds it back for about two minutes); the
-// test lets it start at once.
+// test lets it start after 3 s. Not at once: slurmd refuses to launch a job whose credential is
+// from the second in which the previous launch's was revoked ("Job credential revoked"), and
+// the task would end FAILED without running.
 void release_requeued() {
-  for (const QueueLine& q : queue())
-    if (q.state == "PENDING" && q.reason == "BeginTime") cluster().command({"scontrol", "update", "JobId=" + q.task, "StartTime=now"});
+  static std::map<std::string, std::chrono::steady_clock::time_point> held_since;
+  const auto now = std::chrono::steady_clock::now();
+  for (const QueueLine& q : queue()) {
+    if (q.state != "PENDING" || q.reason != "BeginTime") {
+      held_since.erase(q.task);
+      continue;
+    }
+    const auto it = held_since.emplace(q.task, now).first;
+    if (now - it->second > std::chrono::seconds(3)) {
+      cluster().command({"scontrol", "update", "JobId=" + q.task, "StartTime=now"});
+      held_since.erase(it);
+    }
+  }
 }
 
 bool wait_queue_empty(double seconds) {
   return wait_until(seconds, [] {
     release_requeued();
     return queue().empty();
+  });
+}
+
+// slurmctld hands finished tasks to the accounting database a little later: waits (at most
+// 60 s) until sacct knows `tasks` tasks of the array as ended.
+void wait_accounted(const std::string& array, int tasks) {
+  wait_until(60, [&] {
+    const std::string out =
+        cluster().command({"sacct", "-X", "-n", "-P", "-j", array, "-o", "JobID,State"});
+    int ended = 0;
+    std::istringstream in(out);
+    for (std::string line; std::getline(in, line);)
+      ended += line.find("COMPLETED") != std::string::npos || line.find("FAILED") != std::string::npos;
+    return ended >= tasks;
   });
 }
 
@@ -124,7 +152,7 @@ TEST(Slurm, ATinySweepSubmittedAndFinishedGivesQueryOutputsIdenticalToTheLocalEx
   const Reference& r = reference();
   const fs::path d = study_dir("slurm-tiny");
   const auto t0 = std::chrono::steady_clock::now();
-  ASSERT_EQ(study(d, {"run", (d / "tiny.toml").string(), "--executor", "slurm", "--wait"}), 0)
+  ASSERT_EQ(study(d, {"run", (d / "tiny.toml").string(), "--executor", "slurm", "--wait", "--slurm-poll", "1"}), 0)
       << slurp_file(d / "study.out");
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::string out = slurp_file(d / "study.out");
@@ -141,6 +169,7 @@ TEST(Slurm, ATinySweepSubmittedAndFinishedGivesQueryOutputsIdenticalToTheLocalEx
   for (const char* option : {"--array=0-2%2", "--requeue", "--open-mode=append", "--signal=B:USR1@120", "--time="})
     EXPECT_NE(sbatch.find(option), std::string::npos) << option << " missing in " << sbatch;
   // `study status` shows Slurm's states beside segwave's, and sacct's lines.
+  wait_accounted(array_of(d), 3);
   const std::string status = status_of(d);
   EXPECT_EQ(count_of(status, " done "), 3) << status;
   EXPECT_EQ(count_of(status, " COMPLETED (0:0)"), 3) << status;
@@ -215,7 +244,7 @@ TEST(Slurm, StudyRunAgainWhileTasksAreQueuedSubmitsNothingNew) {
       << slurp_file(d / "local.out");
   // A third `study run`, with --wait: still nothing new; it watches the queued tasks to the end.
   std::vector<std::string> wait = run;
-  wait.push_back("--wait");
+  wait.insert(wait.end(), {"--wait", "--slurm-poll", "1"});
   ASSERT_EQ(study(d, wait, "wait.out"), 0) << slurp_file(d / "wait.out");
   EXPECT_FALSE(fs::exists(d / "tiny-results" / "slurm" / "0002"));
   EXPECT_EQ(all_queries(d), r.queries);
@@ -233,11 +262,12 @@ TEST(Slurm, AFailingTaskIsReportedFailedWithItsLogWhileTheOthersFinish) {
   const fs::path bad = sweep.output_dir / "runs" / sweep.runs[1].key;
   prepare_run_dir(bad, sweep.runs[1].params);
   std::ofstream(bad / kSnapshotDir) << "not a directory\n";
-  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string(), "--executor", "slurm", "--wait"}), 1)
+  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string(), "--executor", "slurm", "--wait", "--slurm-poll", "1"}), 1)
       << slurp_file(d / "study.out");
   const std::string out = slurp_file(d / "study.out");
   EXPECT_NE(out.find("FAILED run " + sweep.runs[1].key), std::string::npos) << out;
   EXPECT_NE(out.find("1 run(s) failed"), std::string::npos) << out;
+  wait_accounted(array_of(d), 3);
   const std::string status = status_of(d);
   EXPECT_EQ(count_of(status, " done "), 2) << status;
   EXPECT_EQ(count_of(status, " failed "), 1) << status;
