@@ -57,27 +57,45 @@ const char* phase_name(Phase p) {
   return "?";
 }
 
+namespace {
+
+// The one list of progress.txt's values: the writer and the parser both go through it.
+struct IntField {
+  const char* key;
+  int64_t Progress::*member;
+};
+struct RealField {
+  const char* key;
+  double Progress::*member;
+};
+constexpr IntField kInts[] = {{"step", &Progress::step},
+                              {"total_steps", &Progress::total_steps},
+                              {"samples", &Progress::samples},
+                              {"pid", &Progress::pid}};
+constexpr RealField kReals[] = {{"time", &Progress::time},
+                                {"duration", &Progress::duration},
+                                {"particle_steps_per_s", &Progress::particle_steps_per_s},
+                                {"eta_s", &Progress::eta_s},
+                                {"settle_time", &Progress::settle_time},
+                                {"settle_value", &Progress::settle_value},
+                                {"settle_threshold", &Progress::settle_threshold},
+                                {"updated", &Progress::updated}};
+struct TextField {
+  const char* key;
+  std::string Progress::*member;
+  std::size_t max;  // longer values are cut when read
+};
+constexpr TextField kTexts[] = {{"host", &Progress::host, 255}, {"slurm_task", &Progress::slurm_task, 64}};
+
+}  // namespace
+
 std::string format_progress(const Progress& p) {
-  std::string out;
-  const auto line = [&](const char* key, const std::string& value) { out += std::string(key) + " = " + value + "\n"; };
-  const auto real = [&](const char* key, double v) {
-    if (std::isfinite(v)) line(key, number(v));
-  };
-  line("status", phase_name(p.phase));
-  line("step", std::to_string(p.step));
-  line("total_steps", std::to_string(p.total_steps));
-  real("time", p.time);
-  real("duration", p.duration);
-  real("particle_steps_per_s", p.particle_steps_per_s);
-  real("eta_s", p.eta_s);
-  line("samples", std::to_string(p.samples));
-  real("settle_time", p.settle_time);
-  real("settle_value", p.settle_value);
-  real("settle_threshold", p.settle_threshold);
-  line("pid", std::to_string(p.pid));
-  if (!p.host.empty()) line("host", p.host);
-  real("updated", p.updated);
-  if (!p.slurm_task.empty()) line("slurm_task", p.slurm_task);
+  std::string out = std::string("status = ") + phase_name(p.phase) + "\n";
+  for (const IntField& f : kInts) out += std::string(f.key) + " = " + std::to_string(p.*f.member) + "\n";
+  for (const RealField& f : kReals)
+    if (std::isfinite(p.*f.member)) out += std::string(f.key) + " = " + number(p.*f.member) + "\n";
+  for (const TextField& f : kTexts)
+    if (!(p.*f.member).empty()) out += std::string(f.key) + " = " + p.*f.member + "\n";
   return out;
 }
 
@@ -102,10 +120,6 @@ std::optional<Progress> parse_progress(std::string_view text, std::string* error
       const std::size_t eq = line.find(" = ");
       if (eq == std::string_view::npos) return fail(line_no, "not a \"key = value\" line");
       const std::string_view key = line.substr(0, eq), value = line.substr(eq + 3);
-      const auto integer = [&](int64_t& field, int64_t lo) {
-        return parse_int(value, field) && field >= lo;
-      };
-      const auto real = [&](double& field) { return parse_real(value, field); };
       bool ok = true;
       if (key == "status") {
         ok = false;
@@ -114,35 +128,13 @@ std::optional<Progress> parse_progress(std::string_view text, std::string* error
             p.phase = ph;
             ok = has_status = true;
           }
-      } else if (key == "step") {
-        ok = integer(p.step, 0);
-      } else if (key == "total_steps") {
-        ok = integer(p.total_steps, 0);
-      } else if (key == "samples") {
-        ok = integer(p.samples, 0);
-      } else if (key == "pid") {
-        ok = integer(p.pid, 0);
-      } else if (key == "time") {
-        ok = real(p.time);
-      } else if (key == "duration") {
-        ok = real(p.duration);
-      } else if (key == "particle_steps_per_s") {
-        ok = real(p.particle_steps_per_s);
-      } else if (key == "eta_s") {
-        ok = real(p.eta_s);
-      } else if (key == "settle_time") {
-        ok = real(p.settle_time);
-      } else if (key == "settle_value") {
-        ok = real(p.settle_value);
-      } else if (key == "settle_threshold") {
-        ok = real(p.settle_threshold);
-      } else if (key == "updated") {
-        ok = real(p.updated);
-      } else if (key == "host") {
-        p.host = std::string(value.substr(0, 255));
-      } else if (key == "slurm_task") {
-        p.slurm_task = std::string(value.substr(0, 64));
       }
+      for (const IntField& f : kInts)
+        if (key == f.key) ok = parse_int(value, p.*f.member) && p.*f.member >= 0;
+      for (const RealField& f : kReals)
+        if (key == f.key) ok = parse_real(value, p.*f.member);
+      for (const TextField& f : kTexts)
+        if (key == f.key) p.*f.member = std::string(value.substr(0, f.max));
       if (!ok) {
         std::string shown(value.substr(0, 40));
         for (char& c : shown)
