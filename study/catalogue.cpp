@@ -145,21 +145,38 @@ RunView Catalogue::view(std::size_t k) const {
   return v;
 }
 
-std::string Catalogue::query(const std::string& what, double ratio, const std::string& format) const {
-  const db::RunKeys keys = keys_of(sweep_);
-  if (what == "fig2") return db::format_rows(db_->query_fig2(keys), format);
+namespace {
+
+// `what` of the runs `keys` (nullopt: every run), whose density ratios are `ratios`.
+std::string query_rows(const db::Database& db, const db::RunKeys& keys, const std::vector<double>& ratios,
+                       const std::string& what, double ratio, const std::string& format, const std::string& scope) {
+  if (what == "fig2") return db::format_rows(db.query_fig2(keys), format);
   bool known = false;
-  std::string ratios;
-  for (const RunSpec& r : sweep_.runs) {
-    known = known || std::abs(r.density_ratio - ratio) <= 1e-9 * std::abs(ratio);
-    ratios += (ratios.empty() ? "" : ", ") + db::format_number(r.density_ratio);
+  std::string listed;
+  for (const double r : ratios) {
+    known = known || std::abs(r - ratio) <= 1e-9 * std::abs(ratio);
+    listed += (listed.empty() ? "" : ", ") + db::format_number(r);
   }
   if (!known)
-    throw std::invalid_argument("--ratio = " + db::format_number(ratio) + ": not a density ratio of this sweep (" +
-                                ratios + ")");
-  if (what == "front") return db::format_rows(db_->query_front(ratio, keys), format);
-  if (what == "samples") return db::format_rows(db_->query_samples(ratio, keys), format);
-  return db::format_rows(db_->query_profile(ratio, keys), format);
+    throw std::invalid_argument("--ratio = " + db::format_number(ratio) + ": not a density ratio of " + scope + " (" +
+                                (listed.empty() ? std::string("none") : listed) + ")");
+  if (what == "front") return db::format_rows(db.query_front(ratio, keys), format);
+  if (what == "samples") return db::format_rows(db.query_samples(ratio, keys), format);
+  return db::format_rows(db.query_profile(ratio, keys), format);
+}
+
+}  // namespace
+
+std::string Catalogue::query(const std::string& what, double ratio, const std::string& format) const {
+  std::vector<double> ratios;
+  for (const RunSpec& r : sweep_.runs) ratios.push_back(r.density_ratio);
+  return query_rows(*db_, keys_of(sweep_), ratios, what, ratio, format, "this sweep");
+}
+
+std::string Catalogue::query_file(const fs::path& database, const std::string& what, double ratio,
+                                  const std::string& format) {
+  const db::Database db(database, db::OpenMode::read_only);
+  return query_rows(db, std::nullopt, db.density_ratios(), what, ratio, format, database.string());
 }
 
 void Catalogue::rebuild(const Sweep& sweep) {

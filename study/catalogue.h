@@ -60,6 +60,11 @@ class Catalogue {
   // Builds a fresh database from the run directories alone and puts it in place atomically.
   static void rebuild(const Sweep& sweep);
 
+  // The same queries on a results database without its sweep file (a study's output directory
+  // or a copy such as results/paper/): every run in the file, the ratios those runs have.
+  static std::string query_file(const std::filesystem::path& database, const std::string& what, double ratio,
+                                const std::string& format);
+
  private:
   db::RunRow row(std::size_t run, const RunDirStatus& dir) const;
   void remember_file();

@@ -1,7 +1,11 @@
 // `study run`, `study status`, `study query`, `study reindex`: the study manager's commands.
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 
+#include "catalogue.h"
 #include "cli_util.h"
+#include "database.h"
 #include "manager.h"
 #include "plan.h"
 
@@ -102,7 +106,8 @@ int cmd_query(const std::vector<std::string>& args) {
   po::options_description desc("query options");
   desc.add_options()
       ("what", po::value(&what)->required(), "fig2 | front | profile | samples (positional)")
-      ("sweep", po::value(&sweep)->required(), "sweep file (positional)")
+      ("sweep", po::value(&sweep)->required(),
+       "sweep file, or a results database: a *.sqlite file or a directory holding results.sqlite (positional)")
       ("ratio", po::value(&ratio), "density ratio (front, profile, samples)")
       ("format", po::value(&format)->default_value(format), "table | csv | json");
   po::variables_map vm;
@@ -113,6 +118,14 @@ int cmd_query(const std::vector<std::string>& args) {
   if (format != "table" && format != "csv" && format != "json")
     throw UsageError("--format = \"" + format + "\": allowed: table, csv, json");
   if (what != "fig2" && !vm.count("ratio")) throw UsageError("query " + what + " needs --ratio R");
+  // A results database instead of a sweep file (a copied study such as results/paper/): every
+  // run in it is queried, since the sweep that says which runs belong is not at hand.
+  const std::filesystem::path path(sweep);
+  if (std::filesystem::is_directory(path) || path.extension() == ".sqlite") {
+    const auto file = std::filesystem::is_directory(path) ? db::Database::file_in(path) : path;
+    std::fputs(Catalogue::query_file(file, what, ratio, format).c_str(), stdout);
+    return 0;
+  }
   return study_query(sweep, what, ratio, format);
 }
 

@@ -40,8 +40,8 @@ int study(const fs::path& dir, const std::vector<std::string>& args, const std::
   return e2e::wait_exit(e2e::spawn(argv, (dir / out).string()));
 }
 
-std::string all_queries(const fs::path& dir) {
-  const std::string sweep = (dir / "tiny.toml").string();
+std::string all_queries(const fs::path& dir, const fs::path& source) {
+  const std::string sweep = (source.empty() ? dir / "tiny.toml" : source).string();
   std::string out;
   for (const std::vector<std::string>& q :
        {std::vector<std::string>{"query", "fig2", sweep, "--format", "csv"},

@@ -19,8 +19,9 @@ std::filesystem::path study_dir(const std::string& name, const std::string& from
 int study(const std::filesystem::path& dir, const std::vector<std::string>& args,
           const std::string& out = "study.out");
 
-// Every query output of the finished tiny study in `dir`, concatenated.
-std::string all_queries(const std::filesystem::path& dir);
+// Every query output of the finished tiny study in `dir`, concatenated: of its sweep file, or of
+// `source` (a results database or a directory holding one) in its place.
+std::string all_queries(const std::filesystem::path& dir, const std::filesystem::path& source = {});
 
 struct Reference {
   std::filesystem::path dir;

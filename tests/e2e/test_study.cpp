@@ -93,6 +93,21 @@ TEST(Study, ReindexReproducesEveryQueryOutputExactly) {
   EXPECT_EQ(all_queries(d), r.queries);
 }
 
+TEST(Study, QueriesOfACopiedResultsDatabaseAloneEqualThoseOfItsSweep) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("copied");
+  fs::copy(r.dir / "tiny-results", d / "paper", fs::copy_options::recursive);  // no sweep file beside it
+  EXPECT_EQ(all_queries(d, d / "paper"), r.queries);
+  EXPECT_EQ(all_queries(d, d / "paper" / "results.sqlite"), r.queries);
+  EXPECT_EQ(study(d, {"query", "front", (d / "paper").string(), "--ratio", "0.7"}, "bad.out"), 2);
+  EXPECT_NE(slurp(d / "bad.out").find("--ratio = 0.7: not a density ratio of " + (d / "paper" / "results.sqlite").string() +
+                                      " (0.5, 1, 2)"),
+            std::string::npos)
+      << slurp(d / "bad.out");
+  EXPECT_EQ(study(d, {"query", "fig2", (d / "nowhere").string() + ".sqlite"}, "missing.out"), 2);
+  EXPECT_NE(slurp(d / "missing.out").find("no results database at"), std::string::npos) << slurp(d / "missing.out");
+}
+
 TEST(Study, AddingARatioToAFinishedSweepRunsOnlyThatRatio) {
   const Reference& r = reference();
   const fs::path d = study_dir("added", "density_ratio = [0.5, 1.0, 2.0]", "density_ratio = [0.5, 1.0, 2.0, 3.0]");
