@@ -18,7 +18,7 @@ usage: plot_fig3.py RESULTS.sqlite --ratio R [--quantity q_excess|q|c_large|mixi
 """
 import argparse
 
-from segwave_results import fail, has_column, open_results
+from segwave_results import fail, has_column, open_results, ratios_with_samples, runs_at
 
 QUANTITIES = ("q_excess", "q", "c_large", "mixing_index", "q_floor")
 LABELS = {"q_excess": r"$q_{excess}(t, z)$ (above the noise floor)", "q": "q(t, z)",
@@ -26,15 +26,8 @@ LABELS = {"q_excess": r"$q_{excess}(t, z)$ (above the noise floor)", "q": "q(t, 
           "q_floor": r"noise floor $q_{floor}(t, z)$"}
 
 
-def runs_at(db, ratio):
-    """[(key, replica)] of the runs at this ratio (to a relative 1e-9, as `study query`)."""
-    return db.execute("SELECT key, replica FROM runs WHERE abs(density_ratio - ?1) <= 1e-9 * abs(?1) "
-                      "ORDER BY replica, key", (ratio,)).fetchall()
-
-
 def available(db):
-    ratios = [r[0] for r in db.execute("SELECT DISTINCT r.density_ratio FROM runs r JOIN samples s ON "
-                                       "s.run_key = r.key ORDER BY r.density_ratio")]
+    ratios = ratios_with_samples(db)
     return ", ".join(f"{r:g}" for r in ratios) or "none"
 
 

@@ -7,19 +7,13 @@ usage: plot_front.py RESULTS.sqlite [--ratio R ...] [--out front.png]
 """
 import argparse
 
-from segwave_results import fail, open_results
-
-
-def ratios_with_samples(db):
-    return [r[0] for r in db.execute("SELECT DISTINCT r.density_ratio FROM runs r JOIN samples s ON "
-                                     "s.run_key = r.key ORDER BY r.density_ratio")]
+from segwave_results import fail, open_results, ratios_with_samples, runs_at
 
 
 def series(db, ratio):
     """[(replica, key, t, z_front, penetration)] per run at this ratio (relative 1e-9, as `study query`)."""
     out = []
-    runs = db.execute("SELECT key, replica FROM runs WHERE abs(density_ratio - ?1) <= 1e-9 * abs(?1) "
-                      "ORDER BY replica, key", (ratio,)).fetchall()
+    runs = runs_at(db, ratio)
     nan = float("nan")
     for key, replica in runs:
         rows = db.execute("SELECT time, front, penetration FROM samples WHERE run_key = ? ORDER BY idx",

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,18 +28,38 @@ inline double noise(uint64_t seed, uint64_t i, uint64_t k) {
   return static_cast<double>(x >> 11) / 4503599627370496.0 - 1.0;
 }
 
-// A log of `samples` samples for one run at this density ratio: every registered observable
-// filled (per-slice ones from the synthetic q, a floor of 0.03 +- 0.01 and c_large; per-sample
-// ones from the profile through engine/observables, or with plausible constants).
-inline ObservationLog synthetic_log(double ratio, uint64_t seed, int samples = 121, double interval = 0.5) {
-  const double length = 0.070, width = 0.005;
-  const int slices = 14;
+// What one synthetic slice holds at time t: its radial segregation q before the noise is added,
+// its large-volume share, and whether it holds one species only (then q = 0 exactly, with no
+// floor, as a run reads such a slice; otherwise the slice counts as holding both species
+// wherever its noisy q is above 0).
+struct SyntheticSlice {
+  double q = 0.0;
+  double c_large = 0.0;
+  bool one_species = false;
+};
+
+// A synthetic run: q(t, z) and c_large(t, z) of every slice, the noise on q and the mean angle
+// of repose.
+struct SyntheticDesign {
+  std::function<SyntheticSlice(double t, double z)> slice;
+  double q_noise = 0.02;          // amplitude of the uniform pseudo-noise added to q for t > 0
+  double angle_of_repose = 28.0;  // mean [degree]; uniform pseudo-noise of +-0.5 degree
+};
+
+// The drum of every synthetic log: 14 slices of 5 mm over 70 mm.
+inline constexpr double kSyntheticLength = 0.070, kSyntheticSliceWidth = 0.005;
+inline constexpr int kSyntheticSlices = 14;
+// The noise floor of every slice holding both species: q_floor 0.03 +- 0.01.
+inline constexpr double kSyntheticFloor = 0.03, kSyntheticFloorSpread = 0.01;
+
+// A log of `samples` samples of a designed run: every registered observable filled (per-slice
+// ones from the design's q with the floor above and c_large; per-sample ones from the profile
+// through engine/observables, or with plausible constants).
+inline ObservationLog designed_log(const SyntheticDesign& design, uint64_t seed, int samples, double interval) {
+  const double length = kSyntheticLength, width = kSyntheticSliceWidth;
+  const int slices = kSyntheticSlices;
   ObservationLog log;
   for (int k = 0; k < slices; ++k) log.slice_z.push_back(-length / 2 + (k + 0.5) * width);
-  const bool region_a = ratio >= 0.8;
-  // Replicas differ by a few hundredths in q_inf, as real ones do.
-  const double q_inf = (region_a ? 0.6 * std::min(1.0, std::log(1.0 + ratio) / std::log(3.0)) : 0.05) +
-                       0.03 * noise(seed, 1000, 1000);
   const auto put = [&log](ObservableId id, double v) { log[id].push_back(v); };
   for (int i = 0; i < samples; ++i) {
     const double t = i * interval;
@@ -49,24 +70,14 @@ inline ObservationLog synthetic_log(double ratio, uint64_t seed, int samples = 1
       profile.hi.push_back(log.slice_z[k] + width / 2);
     }
     for (int k = 0; k < slices; ++k) {
-      const double z = log.slice_z[k];
-      double q;
-      if (region_a) {
-        const double delay = std::abs(z) / 0.004;  // mixing reaches |z| at 4 mm/s
-        q = t > delay ? q_inf * (1.0 - std::exp(-(t - delay) / 3.0)) : 0.0;
-      } else {
-        const double centre = -0.0008 * t;  // wave moves into z < 0 at 0.8 mm/s, reaching the cap at ~40 s
-        const double fade = t < 40.0 ? 1.0 : std::exp(-(t - 40.0) / 5.0);
-        const double wave = z < 0 && t > 0 ? 0.45 * std::exp(-std::pow((z - centre) / 0.006, 2)) * fade : 0.0;
-        const double behind = z < 0 && z > centre && t > 0 ? 0.2 : 0.0;
-        q = t > 0 ? std::max(wave, behind * fade) + (t > 5 ? q_inf : 0.0) : 0.0;
-      }
-      if (t > 0) q = std::clamp(q + 0.02 * noise(seed, static_cast<uint64_t>(i), static_cast<uint64_t>(k)), 0.0, 1.0);
+      const SyntheticSlice cell = design.slice(t, log.slice_z[k]);
+      double q = cell.one_species ? 0.0 : cell.q;
+      if (t > 0 && !cell.one_species)
+        q = std::clamp(q + design.q_noise * noise(seed, static_cast<uint64_t>(i), static_cast<uint64_t>(k)), 0.0, 1.0);
       const bool two = q > 0;
-      const double floor = two ? 0.03 : 0.0, spread = two ? 0.01 : 0.0;
+      const double floor = two ? kSyntheticFloor : 0.0, spread = two ? kSyntheticFloorSpread : 0.0;
       const double excess = two ? std::max(0.0, (q - floor) / (1.0 - floor)) : 0.0;
-      const double reach = region_a ? -0.0005 * t : -0.0008 * t - 0.004;
-      const double c_large = z > 0 || (t > 0 && z >= reach) ? 0.5 : 0.0;
+      const double c_large = cell.c_large;
       profile.q.push_back(q);
       profile.q_v1.push_back(q);
       profile.q_floor.push_back(floor);
@@ -93,7 +104,7 @@ inline ObservationLog synthetic_log(double ratio, uint64_t seed, int samples = 1
     put(obs("max_overlap"), 0.004);
     put(obs("contacts_per_particle"), 4.5);
     put(obs("wall_contacts_per_particle"), 0.3);
-    put(obs("angle_of_repose"), i == 0 ? std::nan("") : 28.0 + 0.5 * noise(seed, i, 98));
+    put(obs("angle_of_repose"), i == 0 ? std::nan("") : design.angle_of_repose + 0.5 * noise(seed, i, 98));
     put(obs("q_mean"), sum / slices);
     put(obs("front"), low.edge);
     put(obs("penetration"), penetration_depth(profile, FrontParams{}));
@@ -115,6 +126,34 @@ inline ObservationLog synthetic_log(double ratio, uint64_t seed, int samples = 1
   }
   check_log(log);  // every column filled
   return log;
+}
+
+// A log of `samples` samples for one run at this density ratio, q(t, z) shaped like the paper's
+// Fig. 3 (region A: q rises everywhere, later further from z = 0; region B: a wave travelling
+// into z < 0 and dissolving), a floor of 0.03 +- 0.01.
+inline ObservationLog synthetic_log(double ratio, uint64_t seed, int samples = 121, double interval = 0.5) {
+  const bool region_a = ratio >= 0.8;
+  // Replicas differ by a few hundredths in q_inf, as real ones do.
+  const double q_inf = (region_a ? 0.6 * std::min(1.0, std::log(1.0 + ratio) / std::log(3.0)) : 0.05) +
+                       0.03 * noise(seed, 1000, 1000);
+  SyntheticDesign design;
+  design.slice = [region_a, q_inf](double t, double z) {
+    SyntheticSlice cell;
+    if (region_a) {
+      const double delay = std::abs(z) / 0.004;  // mixing reaches |z| at 4 mm/s
+      cell.q = t > delay ? q_inf * (1.0 - std::exp(-(t - delay) / 3.0)) : 0.0;
+    } else {
+      const double centre = -0.0008 * t;  // wave moves into z < 0 at 0.8 mm/s, reaching the cap at ~40 s
+      const double fade = t < 40.0 ? 1.0 : std::exp(-(t - 40.0) / 5.0);
+      const double wave = z < 0 && t > 0 ? 0.45 * std::exp(-std::pow((z - centre) / 0.006, 2)) * fade : 0.0;
+      const double behind = z < 0 && z > centre && t > 0 ? 0.2 : 0.0;
+      cell.q = t > 0 ? std::max(wave, behind * fade) + (t > 5 ? q_inf : 0.0) : 0.0;
+    }
+    const double reach = region_a ? -0.0005 * t : -0.0008 * t - 0.004;
+    cell.c_large = z > 0 || (t > 0 && z >= reach) ? 0.5 : 0.0;
+    return cell;
+  };
+  return designed_log(design, seed, samples, interval);
 }
 
 inline RunRow synthetic_run(double ratio, int64_t replica, const std::string& key) {
