@@ -151,6 +151,7 @@ namespace {
 std::string query_rows(const db::Database& db, const db::RunKeys& keys, const std::vector<double>& ratios,
                        const std::string& what, double ratio, const std::string& format, const std::string& scope) {
   if (what == "fig2") return db::format_rows(db.query_fig2(keys), format);
+  if (what == "status") return db::format_rows(db.query_status(keys), format);
   bool known = false;
   std::string listed;
   for (const double r : ratios) {

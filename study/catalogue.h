@@ -54,7 +54,8 @@ class Catalogue {
   RunDirStatus ingest(std::size_t run);
   void set_status(std::size_t run, RunStatus status, const std::string& error);
   RunView view(std::size_t run) const;
-  // "fig2", "front", "profile" or "samples" (all but fig2 for one density ratio) as table, csv or json.
+  // "fig2", "status", "front", "profile" or "samples" (the last three for one density ratio) as
+  // table, csv or json.
   std::string query(const std::string& what, double ratio, const std::string& format) const;
 
   // Builds a fresh database from the run directories alone and puts it in place atomically.

@@ -105,7 +105,7 @@ int cmd_query(const std::vector<std::string>& args) {
   double ratio = 0;
   po::options_description desc("query options");
   desc.add_options()
-      ("what", po::value(&what)->required(), "fig2 | front | profile | samples (positional)")
+      ("what", po::value(&what)->required(), "fig2 | status | front | profile | samples (positional)")
       ("sweep", po::value(&sweep)->required(),
        "sweep file, or a results database: a *.sqlite file or a directory holding results.sqlite (positional)")
       ("ratio", po::value(&ratio), "density ratio (front, profile, samples)")
@@ -113,11 +113,11 @@ int cmd_query(const std::vector<std::string>& args) {
   po::variables_map vm;
   const auto pos = positional("what", "sweep");
   if (!parse_options("query", args, desc, vm, &pos)) return 0;
-  if (what != "fig2" && what != "front" && what != "profile" && what != "samples")
-    throw UsageError("query \"" + what + "\": allowed: fig2, front, profile, samples");
+  if (what != "fig2" && what != "status" && what != "front" && what != "profile" && what != "samples")
+    throw UsageError("query \"" + what + "\": allowed: fig2, status, front, profile, samples");
   if (format != "table" && format != "csv" && format != "json")
     throw UsageError("--format = \"" + format + "\": allowed: table, csv, json");
-  if (what != "fig2" && !vm.count("ratio")) throw UsageError("query " + what + " needs --ratio R");
+  if (what != "fig2" && what != "status" && !vm.count("ratio")) throw UsageError("query " + what + " needs --ratio R");
   // A results database instead of a sweep file (a copied study such as results/paper/): every
   // run in it is queried, since the sweep that says which runs belong is not at hand.
   const std::filesystem::path path(sweep);

@@ -104,6 +104,15 @@ TEST(Study, QueriesOfACopiedResultsDatabaseAloneEqualThoseOfItsSweep) {
                                       " (0.5, 1, 2)"),
             std::string::npos)
       << slurp(d / "bad.out");
+  // The run list with status, machine-readable, of the sweep and of the copy alike.
+  ASSERT_EQ(study(d, {"query", "status", (r.dir / "tiny.toml").string(), "--format", "csv"}, "status.out"), 0);
+  const std::string status = slurp(d / "status.out");
+  EXPECT_EQ(status.rfind("key,density_ratio,replica,status,", 0), 0u) << status;
+  EXPECT_EQ(std::count(status.begin(), status.end(), '\n'), 4) << status;  // header + 3 runs
+  EXPECT_EQ(std::count(status.begin(), status.end(), ','), 4 * 12) << status;
+  EXPECT_NE(status.find(",done,"), std::string::npos) << status;
+  ASSERT_EQ(study(d, {"query", "status", (d / "paper").string(), "--format", "csv"}, "status-copy.out"), 0);
+  EXPECT_EQ(slurp(d / "status-copy.out"), status);
   EXPECT_EQ(study(d, {"query", "fig2", (d / "nowhere").string() + ".sqlite"}, "missing.out"), 2);
   EXPECT_NE(slurp(d / "missing.out").find("no results database at"), std::string::npos) << slurp(d / "missing.out");
 }
