@@ -27,6 +27,7 @@ import sys
 PAPER_TIMES = (1.3, 10.3, 30.5)  # s, the rows of Fig. 4
 SMALL_COLOUR, LARGE_COLOUR = "#ffffff", "#8a8a8a"
 EDGE_COLOUR = "#303030"
+GUIDE_COLOUR = "#1f5fbf"
 SNAPSHOT_NAME = re.compile(r"^snapshot-(\d+)\.h5$")
 
 
@@ -111,7 +112,7 @@ def choose_rows(times, requested):
     return rows, f"the run ends at t = {times[-1]:.4g} s, before the paper's times: three snapshots spread over it"
 
 
-def draw_panel(ax, snap, z0, slab, letter):
+def draw_panel(ax, snap, z0, slab, letter, guide=None, note=None):
     x, y, z = snap["position"].T
     inside = np.flatnonzero(np.abs(z - z0) <= slab)
     inside = inside[np.argsort(-np.abs(z[inside] - z0), kind="stable")]  # nearest the plane on top
@@ -123,6 +124,18 @@ def draw_panel(ax, snap, z0, slab, letter):
                                         offsets=np.column_stack([x[inside], y[inside]]), offset_transform=ax.transData,
                                         facecolors=colours, edgecolors=EDGE_COLOUR, linewidths=0.35))
     ax.add_patch(Circle((0.0, 0.0), R, fill=False, edgecolor="black", linewidth=1.2))
+    if guide:  # the fitted free surface, the top layer below it and the core region r < R/2
+        a, b, depth = guide["slope"], guide["intercept"], guide["top_depth"]
+        xs = np.linspace(-R, R, 200)
+        shift = depth * np.sqrt(1.0 + a * a)
+        for offset, style in ((0.0, "-"), (shift, "--")):
+            ys = b + a * xs - offset
+            ok = xs ** 2 + ys ** 2 <= R * R
+            ax.plot(xs[ok], ys[ok], style, color=GUIDE_COLOUR, lw=0.9)
+        theta = np.linspace(0.0, 2.0 * np.pi, 300)
+        cx, cy = 0.5 * R * np.cos(theta), 0.5 * R * np.sin(theta)
+        below = b + a * cx - cy >= shift
+        ax.plot(np.where(below, cx, np.nan), np.where(below, cy, np.nan), ":", color=GUIDE_COLOUR, lw=1.0)
     ax.set_xlim(-1.04 * R, 1.04 * R)
     ax.set_ylim(-1.04 * R, 1.04 * R)
     ax.set_aspect("equal")
@@ -134,9 +147,40 @@ def draw_panel(ax, snap, z0, slab, letter):
     n_large = int(np.count_nonzero(large))
     ax.text(0.995, 0.005, f"{len(inside)} ({n_large} large)", transform=ax.transAxes, ha="right", va="bottom",
             fontsize=7, color="#555555")
+    if note:
+        ax.text(0.995, 0.995, note, transform=ax.transAxes, ha="right", va="top", fontsize=7, color="#333333")
 
 
-def main():
+def draw_figure(snaps, zs, slab, out, dpi=150, guides=None, notes=None, columns=None):
+    """The grid: one row per snapshot, one column per z. guides[r]: the surface of row r (see
+    draw_panel); notes[r][c]: the text under panel (r, c); columns[c]: the column's title."""
+    first = snaps[0]
+    L = first["drum_length"]
+    panel, header = 3.0, 1.0  # inches: one panel, the three title lines above the grid
+    height = panel * len(snaps) + header + 0.3
+    fig, axes = plt.subplots(len(snaps), len(zs), figsize=(panel * len(zs) + 0.6, height), squeeze=False,
+                             gridspec_kw={"wspace": 0.04, "hspace": 0.10})
+    fig.subplots_adjust(top=1.0 - header / height)
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    for r, snap in enumerate(snaps):
+        for c, z0 in enumerate(zs):
+            k = r * len(zs) + c
+            draw_panel(axes[r][c], snap, z0, slab, letters[k] if k < len(letters) else str(k + 1),
+                       guides[r] if guides else None, notes[r][c] if notes else None)
+            if r == 0:
+                axes[r][c].set_title(columns[c] if columns else f"z = {1000 * z0:.1f} mm", fontsize=11)
+        axes[r][0].set_ylabel(f"t = {snap['time']:.3g} s", fontsize=11)
+    ratio = first["density"][0] / first["density"][1]
+    extra = "\nlines: fitted free surface, top layer (dashed), core r < R/2 (dotted)" if guides else ""
+    fig.suptitle(f"Axial cross-sections: particles within ±{1000 * slab:.1f} mm of z, small white, large gray\n"
+                 f"drum R = {1000 * first['drum_radius']:.1f} mm, L = {1000 * L:.1f} mm, "
+                 f"ρ_small/ρ_large = {ratio:.3g}, initial interface at z = 0\n"
+                 f"seen from +z, the drum turning counter-clockwise{extra}", fontsize=10)
+    fig.savefig(out, dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+
+
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("run_dir", metavar="RUN_DIR_OR_SNAPSHOT_DIR")
     parser.add_argument("--times", type=float, nargs="+", metavar="T",
@@ -147,7 +191,7 @@ def main():
                         help="half-width of the slab around each z [m] (default: one large diameter)")
     parser.add_argument("--out", default="fig4.png", help="output image (default: fig4.png)")
     parser.add_argument("--dpi", type=int, default=150)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     directory, files = snapshot_files(args.run_dir)
     import_modules()
@@ -163,26 +207,7 @@ def main():
     for z0 in zs:
         if abs(z0) > L / 2:
             fail(f"--z {z0:g} lies outside the drum (|z| <= L/2 = {L / 2:g} m)")
-
-    panel, header = 3.0, 1.0  # inches: one panel, the three title lines above the grid
-    height = panel * len(snaps) + header + 0.3
-    fig, axes = plt.subplots(len(snaps), len(zs), figsize=(panel * len(zs) + 0.6, height), squeeze=False,
-                             gridspec_kw={"wspace": 0.04, "hspace": 0.10})
-    fig.subplots_adjust(top=1.0 - header / height)
-    letters = "abcdefghijklmnopqrstuvwxyz"
-    for r, snap in enumerate(snaps):
-        for c, z0 in enumerate(zs):
-            k = r * len(zs) + c
-            draw_panel(axes[r][c], snap, z0, slab, letters[k] if k < len(letters) else str(k + 1))
-            if r == 0:
-                axes[r][c].set_title(f"z = {1000 * z0:.1f} mm", fontsize=11)
-        axes[r][0].set_ylabel(f"t = {snap['time']:.3g} s", fontsize=11)
-    ratio = first["density"][0] / first["density"][1]
-    fig.suptitle(f"Axial cross-sections: particles within ±{1000 * slab:.1f} mm of z, small white, large gray\n"
-                 f"drum R = {1000 * first['drum_radius']:.1f} mm, L = {1000 * L:.1f} mm, "
-                 f"ρ_small/ρ_large = {ratio:.3g}, initial interface at z = 0\n"
-                 f"seen from +z, the drum turning counter-clockwise", fontsize=10)
-    fig.savefig(args.out, dpi=args.dpi, bbox_inches="tight")
+    draw_figure(snaps, zs, slab, args.out, args.dpi)
     print(f"{args.out}: rows {note}; snapshots from {directory}")
 
 

@@ -7,7 +7,7 @@ usage: plot_front.py RESULTS.sqlite [--ratio R ...] [--out front.png]
 """
 import argparse
 
-from segwave_results import fail, open_results, ratios_with_samples, runs_at
+from segwave_results import fail, open_results, ratio_colour, ratios_with_samples, runs_at
 
 
 def series(db, ratio):
@@ -24,12 +24,12 @@ def series(db, ratio):
     return out
 
 
-def main():
+def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("database", help="results.sqlite of a study")
     ap.add_argument("--ratio", type=float, action="append", help="density ratio (repeatable; default: all)")
     ap.add_argument("--out", default="front.png", help="PNG to write (default front.png)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
 
     db = open_results(args.database)
     have = ratios_with_samples(db)
@@ -51,9 +51,8 @@ def main():
     import matplotlib.pyplot as plt
 
     fig, (ax_f, ax_p) = plt.subplots(2, 1, figsize=(6.5, 6.0), dpi=150, sharex=True)
-    colours = plt.get_cmap("viridis" if len(data) > 10 else "tab10")
     for j, (ratio, runs) in enumerate(data):
-        c = colours(j / max(1, len(data) - 1)) if len(data) > 10 else colours(j)
+        c = ratio_colour(plt, j, len(data))
         label = rf"$\rho_s/\rho_l$ = {ratio:g}" + (f" ({len(runs)} runs)" if len(runs) > 1 else "")
         for k, (replica, key, t, front, pen) in enumerate(runs):
             ax_f.plot(t, front, color=c, lw=1.1, alpha=0.85, label=label if k == 0 else None)

@@ -1,5 +1,6 @@
 """Shared by the plot scripts: open a segwave results database (<output>/results.sqlite)
 read-only, or exit with a message naming the file and what is wrong."""
+import math
 import pathlib
 import sqlite3
 import sys
@@ -83,3 +84,58 @@ def profile_arrays(db, key, columns):
             if r[3 + j] is not None and r[0] < len(t):
                 out[c][r[0], r[1]] = r[3 + j]
     return t, z, out
+
+
+def _mean(values):
+    return sum(values) / len(values) if values else float("nan")
+
+
+def _sd(values):
+    if len(values) < 2:
+        return float("nan")
+    m = _mean(values)
+    return math.sqrt(sum((v - m) ** 2 for v in values) / (len(values) - 1))
+
+
+def plateau_table(db, names=("q_inf",)):
+    """Fig. 2's numbers per density ratio over the done runs with a q_inf, ascending:
+    [{"ratio", "runs", name: {"value", "stderr", "u_block", "u_replicas", "u", "per_run"}}].
+
+    value: the mean over the runs; stderr: as `study query fig2` (replica sd / sqrt(n) for n >= 2,
+    else the run's own standard error); u_block: the runs' block standard errors combined,
+    sqrt(sum e^2) / n (the plain one where a run has none); u_replicas: replica sd / sqrt(n)
+    (n >= 2); u: the larger of u_block and u_replicas (docs/results-method.md)."""
+    names = [n for n in names if has_column(db, "summary", n)]
+    cols = ", ".join(f"s.{n}, s.{n}_stderr, " + (f"s.{n}_block_stderr" if has_column(db, "summary", f"{n}_block_stderr")
+                                                  else "NULL") for n in names)
+    rows = db.execute(
+        f"SELECT r.density_ratio, {cols} FROM runs r JOIN summary s ON s.run_key = r.key "
+        "WHERE r.status = 'done' AND s.q_inf IS NOT NULL ORDER BY r.density_ratio, r.replica, r.key").fetchall()
+    groups = []
+    for row in rows:
+        if not groups or groups[-1][0] != row[0]:
+            groups.append((row[0], []))
+        groups[-1][1].append(row[1:])
+    nan = float("nan")
+    out = []
+    for ratio, runs in groups:
+        entry = {"ratio": ratio, "runs": len(runs)}
+        for k, n in enumerate(names):
+            vals = [(r[3 * k], r[3 * k + 1], r[3 * k + 2]) for r in runs if r[3 * k] is not None]
+            v = [x[0] for x in vals]
+            errs = [x[2] if x[2] is not None else x[1] for x in vals]
+            errs = [e for e in errs if e is not None]
+            u_block = math.sqrt(sum(e * e for e in errs)) / len(v) if errs and v else nan
+            u_replicas = _sd(v) / math.sqrt(len(v)) if len(v) >= 2 else nan
+            stderr = u_replicas if len(v) >= 2 else (vals[0][1] if vals and vals[0][1] is not None else nan)
+            finite = [e for e in (u_block, u_replicas) if not math.isnan(e)]
+            entry[n] = {"value": _mean(v), "stderr": stderr, "u_block": u_block, "u_replicas": u_replicas,
+                        "u": max(finite) if finite else nan, "per_run": v}
+        out.append(entry)
+    return out
+
+
+def ratio_colour(plt, j, n):
+    """The colour of the j-th of n density ratios in every plot (tab10, viridis beyond ten)."""
+    cmap = plt.get_cmap("viridis" if n > 10 else "tab10")
+    return cmap(j / max(1, n - 1)) if n > 10 else cmap(j)

@@ -56,7 +56,7 @@ inline double arrival_design(double ratio) {       // [s] the end slice first jo
   return ratio < 0.375 ? 29.75 : ratio < 0.625 ? 39.75 : 34.75;
 }
 inline double residual_excess(double ratio) {      // q_excess left after the wave has gone
-  return ratio < 0.375 ? 0.05 : ratio < 0.625 ? 0.0 : 0.03;
+  return ratio < 0.375 ? 0.05 : ratio < 0.625 ? 0.0 : 0.06;
 }
 // Share of a slice's width (times the width) the tongue must cover for the slice to join the
 // wave: its q_excess, residual + kTongueQ c / (1 - floor), reaches the front's min_excess (0.1).

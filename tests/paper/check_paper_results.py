@@ -1,0 +1,243 @@
+#!/usr/bin/python3
+"""Test of scripts/paper_results (CTest): the whole pipeline on the synthetic paper study of
+segwave_synthetic_db --paper, every output file checked (PNG header and decode, CSV columns and
+rows), every comparison number checked against what the synthetic study was built to contain
+(its truth.json), regeneration from the output directory byte for byte, and its refusals; with
+--tiny, the pipeline on a real tiny study given by its sweep file (runs no longer in the sweep are
+left out).
+
+usage: check_paper_results.py SYNTHETIC_DB_TOOL STUDY_BINARY SOURCE_DIR WORK_DIR [--tiny]
+Exit 77 (skipped) when /usr/bin/python3 lacks numpy, matplotlib or h5py (scripts/setup installs them).
+"""
+import csv
+import hashlib
+import json
+import math
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+try:
+    import h5py  # noqa: F401
+    import matplotlib
+    import numpy  # noqa: F401
+except ImportError as e:
+    print(f"skipped: {e} (Debian: python3-numpy python3-matplotlib python3-h5py)")
+    sys.exit(77)
+matplotlib.use("Agg")
+import matplotlib.image  # noqa: E402
+
+tool, study_bin, source, work = sys.argv[1:5]
+tiny = "--tiny" in sys.argv[5:]
+source = pathlib.Path(source)
+pipeline = source / "scripts" / "paper_results"
+work = pathlib.Path(work)
+failures = []
+
+
+def check(cond, what):
+    print(("ok: " if cond else "FAIL: ") + what)
+    if not cond:
+        failures.append(what)
+    return cond
+
+
+def run(args, want_ok=True):
+    res = subprocess.run([sys.executable, str(pipeline)] + [str(a) for a in args] + ["--study", study_bin],
+                         capture_output=True, text=True)
+    if want_ok and res.returncode != 0:
+        print(res.stdout, res.stderr)
+        sys.exit(f"FAIL: paper_results {' '.join(map(str, args))} exited {res.returncode}")
+    return res
+
+
+def near(a, b, tol):
+    return a is not None and b is not None and abs(a - b) <= tol
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+def digest(directory):
+    """sha256 of every file; not SQLite's -wal and -shm, which any reader of a WAL database makes."""
+    return {str(p.relative_to(directory)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(directory.rglob("*")) if p.is_file() and not p.name.endswith(("-wal", "-shm"))}
+
+
+def check_outputs(out, ratios, runs_per_ratio, samples, slices, figures):
+    manifest = json.loads((out / "manifest.json").read_text())
+    names = [f["name"] for f in manifest["files"]]
+    check(all((out / n).is_file() and (out / n).stat().st_size > 0 for n in names), "every file of the manifest exists")
+    listed = {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()} - {"manifest.json"}
+    check(listed == set(names), f"the directory holds exactly the manifest's files ({len(names)})")
+    for png in figures:
+        path = out / png
+        ok = path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        if ok:
+            img = matplotlib.image.imread(path)
+            ok = img.shape[0] > 300 and img.shape[1] > 300
+        check(ok, f"{png} is a PNG that decodes")
+    fig2 = rows(out / "fig2.csv")
+    check(fig2[0][:4] == ["density_ratio", "q_inf", "q_inf_stderr", "runs"] and "q_excess_inf" in fig2[0],
+          "fig2.csv has the columns of study query fig2")
+    check([float(r[0]) for r in fig2[1:]] == ratios, f"fig2.csv has one row per ratio {ratios}")
+    check(rows(out / "runs.csv")[0][:4] == ["key", "density_ratio", "replica", "status"]
+          and len(rows(out / "runs.csv")) == 1 + sum(runs_per_ratio), "runs.csv lists every run")
+    for r, n in zip(ratios, runs_per_ratio):
+        tag = f"{r:g}"
+        front, prof, samp = (rows(out / f"{w}_ratio{tag}.csv") for w in ("front", "profile", "samples"))
+        check(front[0][:5] == ["t", "z_front", "penetration", "replica", "run_key"] and len(front) == 1 + n * samples,
+              f"front_ratio{tag}.csv: columns and {n} x {samples} rows")
+        check(prof[0][:5] == ["t", "z", "q", "replica", "run_key"] and "q_excess" in prof[0] and "c_large" in prof[0]
+              and len(prof) == 1 + n * samples * slices, f"profile_ratio{tag}.csv: columns and rows")
+        check(samp[0][:2] == ["t", "kinetic_energy"] and "angle_of_repose" in samp[0] and len(samp) == 1 + n * samples,
+              f"samples_ratio{tag}.csv: columns and rows")
+    again = subprocess.run([study_bin, "query", "fig2", str(out), "--format", "csv"], capture_output=True, text=True)
+    check(again.returncode == 0 and again.stdout == (out / "fig2.csv").read_text(),
+          "the copied results.sqlite answers study query fig2 as fig2.csv says")
+    table = rows(out / "comparison.csv")
+    check(table[0][:6] == ["id", "value", "uncertainty", "unit", "paper_value", "verdict"], "comparison.csv columns")
+    return json.loads((out / "comparison.json").read_text())
+
+
+def synthetic():
+    study = work / "study"
+    subprocess.run([tool, "--paper", str(study)], check=True)
+    truth = json.loads((study / "truth.json").read_text())
+    out = work / "paper"
+    before = digest(study)
+    run([study, "--out", out])
+    check(digest(study) == before, "the source study is untouched")
+    figures = ["fig2.png", "fig3a_ratio2_q.png", "fig3a_ratio2_q_excess.png", "fig3b_ratio0.5_q.png",
+               "fig3b_ratio0.5_q_excess.png", "front.png", "c_large.png", "angle_of_repose.png", "fig4.png"]
+    ratios = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0]
+    doc = check_outputs(out, ratios, [2 if r in (0.5, 2.0) else 1 for r in ratios], 121, 14, figures)
+    check(len(list((out / "runs").rglob("snapshot-*.h5"))) == 3, "the three Fig. 4 snapshots are copied, nothing more")
+    items = {i["id"]: i for i in doc["items"]}
+    dt = truth["sample_interval"]
+
+    # Fig. 2 and the regions. The design's noise-free plateau values: the noise on q (+-0.005,
+    # clipped at the floor) shifts them by at most 0.005.
+    for r, v in truth["q_excess_inf"].items():
+        check(near(items[f"fig2.q_excess_inf@{float(r):g}"]["value"], v, 0.005), f"q_excess_inf at {r} = {v:.4f} +- 0.005")
+    b = items["boundary.q_excess_inf"]
+    check(near(b["value"], truth["boundary"], 0.01) and b["bracket"] == [0.75, 1.0],
+          f"boundary {b['value']:.4f} within 0.01 of {truth['boundary']:.4f}, between 0.75 and 1")
+    check(items["least_segregation.q_excess_inf"]["value"] == truth["least_segregation"], "least segregation at 0.5")
+    check(items["region_a.peak_ratio"]["value"] == truth["largest_segregation"], "region A peaks at 2")
+    for i in ("region_a.rises_to_2", "region_a.falls_after_2", "region_b.near_zero@0.5", "boundary.q_excess_inf",
+              "least_segregation.q_excess_inf", "rise.later_further", "wave.start", "wave.direction", "wave.arrival",
+              "wave.dissolves", "wave.right_half", "fig4.core_near_interface_1.3", "fig4.no_large_at_surface_1.3",
+              "fig4.core_extends_10.3", "fig4.dissolves_where_it_was_10.3", "fig4.no_core_30.5"):
+        check(items[i]["verdict"] == "agrees", f"{i}: agrees, as built")
+    check(items["region_b.near_zero@0.25"]["verdict"] == "differs", "region_b.near_zero@0.25: differs (built with 0.05 left)")
+
+    # Ratio 2: every slice's time to 90 % (and 50 %) of its plateau within one sample interval.
+    rise = doc["tables"]["rise"]["q"]
+    for run_ in rise:
+        t90 = [s["t90"] for s in run_["slices"]]
+        t50 = [s["t50"] for s in run_["slices"]]
+        check(all(near(a, b, dt) for a, b in zip(t90, truth["rise"]["t90"])) and
+              all(near(a, b, dt) for a, b in zip(t50, truth["rise"]["t50"])),
+              f"replica {run_['replica']}: t90 and t50 of every slice within {dt} s of d_k + tau ln 10 (ln 2)")
+    check(near(items["rise.t90_max"]["value"], max(truth["rise"]["t90"]), dt), "the last slice saturates as built")
+    check(near(items["rise.later_further"]["value"], truth["rise"]["t50_per_distance"], 0.05 * truth["rise"]["t50_per_distance"]),
+          f"t50 later by {items['rise.later_further']['value']:.1f} s/m with |z| (built: 500, +-5 %)")
+
+    # Ratio 0.5: the wave. Times are sample times: the first sample at or after the built crossing.
+    w = truth["wave"]
+    runs = {r["replica"]: r["small"] for r in doc["tables"]["wave"]["runs"]}
+    for rep, s in runs.items():
+        check(w["start"] < s["start_time"] <= w["start"] + dt and near(s["start_z"], w["start_z"], 1e-9),
+              f"replica {rep}: the wave starts at {s['start_time']} s in the interface slice (built {w['start']} s)")
+        check(w["arrival"] < s["arrival_time"] <= w["arrival"] + dt,
+              f"replica {rep}: arrival {s['arrival_time']} s, built {w['arrival']} s, within one sample interval")
+        check(w["dissolved"] < s["dissolved_time"] <= w["dissolved"] + dt,
+              f"replica {rep}: dissolved from {s['dissolved_time']} s on (built {w['dissolved']:.2f} s)")
+        check(near(s["edge_speed"], w["speed"], 0.03 * abs(w["speed"])),
+              f"replica {rep}: edge speed {s['edge_speed'] * 1e3:.4f} mm/s (built {w['speed'] * 1e3:.4f}, +-3 %)")
+        recorded = s["recorded_arrival_time"]
+        check((recorded is not None) == w["recorded_front_arrives"][rep],
+              f"replica {rep}: the recorded front {'arrives' if w['recorded_front_arrives'][rep] else 'loses the detached wave'}")
+    check(all(r["large"]["significant_share"] == 0 for r in doc["tables"]["wave"]["runs"]), "no wave in the right half")
+
+    # The angle of repose: the design's mean per ratio (noise +-0.5 degree over 41 samples).
+    for a in doc["tables"]["angle_of_repose"]:
+        check(near(a["mean"], truth["angle_of_repose"][f"{a['ratio']:g}"], 0.15), f"angle at {a['ratio']:g} within 0.15 degree")
+
+    # Fig. 4.
+    f4 = doc["tables"]["fig4"]["runs"][0]
+    check([f4["rows"][k]["paper_time"] for k in range(3)] == [1.3, 10.3, 30.5], "Fig. 4 rows at 1.3, 10.3, 30.5 s")
+    for k, t in enumerate(("1.3", "10.3", "30.5")):
+        s, want = f4["summary"][k], truth["fig4"][t]
+        check([p["core"] for p in s["panels"]] == want["core_at"], f"t = {t} s: cores in (a)-(c) as built {want['core_at']}")
+        check(all(near(p["z"], z, 1e-9) for p, z in zip(s["panels"], truth["fig4"]["z"])),
+              f"t = {t} s: the panels are the slices holding -3/4, -1/2, -1/4 of L/2")
+        far, nearer = s["core_far"], s["core_near"]
+        check((want["core_far"] is None and far is None) or near(far, want["core_far"], 1e-9),
+              f"t = {t} s: the core reaches {far} (built {want['core_far']})")
+        check((want["core_near"] is None and nearer is None) or near(nearer, want["core_near"], 1e-9),
+              f"t = {t} s: the core starts at {nearer} (built {want['core_near']})")
+    check(items["fig4.no_large_at_surface_1.3"]["value"] == 0 and items["fig4.no_large_at_surface_1.3"]["large_in_top"] == 0,
+          "t = 1.3 s: no large sphere in the top layer of the small half, as built")
+
+    # Regeneration from the output directory alone, byte for byte; then in place.
+    out2 = work / "again"
+    run([out, "--out", out2, "--no-figures"])
+    same = [n for n in digest(out) if n.endswith((".csv", ".json")) and n != "manifest.json"]
+    a, b = digest(out), digest(out2)
+    check(all(a[n] == b.get(n) for n in same), f"regenerated from {out.name}/ alone: {len(same)} CSV and JSON files byte for byte")
+    run([out, "--out", out, "--no-figures"])
+    c = digest(out)
+    check(all(a[n] == c.get(n) for n in a if n != "manifest.json"), "regenerated in place: every file as it was")
+
+    # Refusals: a target the pipeline did not write, a source that is none, schema 1, a failure half-way.
+    before = digest(study)
+    res = run([study, "--out", study], want_ok=False)
+    check(res.returncode != 0 and "output directory" in res.stderr and digest(study) == before,
+          f"refuses to write into a study's output directory, which stays untouched ({res.stderr.strip()})")
+    res = run([work / "study" / "runs", "--out", work / "x"], want_ok=False)
+    check(res.returncode != 0 and "holds no results.sqlite" in res.stderr and not (work / "x").exists(),
+          f"a directory without a database: {res.stderr.strip()}")
+    res = run([source / "tests" / "db" / "data" / "schema1-tiny.sqlite", "--out", work / "x"], want_ok=False)
+    check(res.returncode != 0 and "schema 1" in res.stderr and not (work / "x").exists(), f"schema 1: {res.stderr.strip()}")
+    before = digest(out)
+    res = subprocess.run([sys.executable, str(pipeline), str(study), "--out", str(out), "--study", str(work / "no-study")],
+                         capture_output=True, text=True)
+    check(res.returncode != 0 and digest(out) == before and not list(work.glob(".paper.staging-*")),
+          f"a failure half-way leaves the results as they were and no staging directory ({res.stderr.strip()[:80]})")
+
+
+def tiny_study():
+    d = work / "tiny"
+    d.mkdir(parents=True)
+    text = (source / "examples" / "tiny.toml").read_text()
+    (d / "tiny.toml").write_text(text)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    res = subprocess.run([study_bin, "run", str(d / "tiny.toml")], capture_output=True, text=True, env=env)
+    if not check(res.returncode == 0, "the tiny study runs"):
+        print(res.stdout, res.stderr)
+        return
+    # The sweep drops ratio 1: its run stays in the database, and the pipeline leaves it out.
+    (d / "tiny.toml").write_text(text.replace("density_ratio = [0.5, 1.0, 2.0]", "density_ratio = [0.5, 2.0]"))
+    out = d / "paper"
+    res = run([d / "tiny.toml", "--out", out])
+    check("left out 1 runs" in res.stdout, f"the run the sweep no longer has is left out ({res.stdout.strip()})")
+    check("skipped fig4.png" in res.stdout, "no snapshots: Fig. 4 skipped, and said so")
+    doc = check_outputs(out, [0.5, 2.0], [1, 1], 11, 4, ["fig2.png", "fig3a_ratio2_q.png", "fig3b_ratio0.5_q_excess.png",
+                                                         "front.png", "c_large.png", "angle_of_repose.png"])
+    skipped = json.loads((out / "manifest.json").read_text())["skipped"]
+    check([s["name"] for s in skipped] == ["fig4.png"], "the manifest says what was skipped")
+    check(all(i["verdict"] in ("agrees", "differs", "inconclusive", "no data", "reported") for i in doc["items"]),
+          "every item of a real (if far too short) study has a verdict")
+
+
+shutil.rmtree(work, ignore_errors=True)
+work.mkdir(parents=True)
+tiny_study() if tiny else synthetic()
+print(f"{len(failures)} failures")
+sys.exit(1 if failures else 0)
