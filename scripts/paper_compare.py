@@ -2,8 +2,8 @@
 """The numbers docs/results.md sets against the paper (Dury & Ristow 1999), point by point,
 computed from a segwave results database and, for Fig. 4, from the snapshots of a ratio-0.5 run:
 comparison.json (every item with the paper's statement, its value, uncertainty, the criterion of
-its verdict and its definition, plus the tables behind them) and comparison.csv (one row per
-item). Every definition is in docs/results-method.md; the code below follows it section by
+its verdict and its definition, plus the tables behind them), comparison.csv (one row per item),
+comparison.md (the same as a markdown table), wave_track.csv and fig4_sections.csv. Every definition is in docs/results-method.md; the code below follows it section by
 section.
 
 usage: paper_compare.py RESULTS [--out DIR] [--study PATH] [--wave-ratio 0.5] [--rise-ratio 2]
@@ -264,6 +264,7 @@ def run_wave(study, key, interval):
         amp = qe[:, order].mean(axis=1)
         start = int(np.argmax(any_sig)) if any_sig.any() else None
         arrival = next((i for i, c in enumerate(clusters) if c is not None and c[1] == end_slice), None)
+        end_sig = next((i for i in range(len(t)) if sig[i][end_slice]), None)  # whatever wave it belongs to
         # Speed: the leading edge (and the peak) against time from the start to the arrival, over
         # the samples whose wave spans two slices or more (within its only slice the edge is the
         # slice's outer boundary whatever the tongue's length).
@@ -288,6 +289,7 @@ def run_wave(study, key, interval):
             "start_at_interface": bool(first and first[0] == order[0]) if start is not None else None,
             "start_z": float(z[first[0]]) if first else nan,
             "arrival_time": float(t[arrival]) if arrival is not None else nan,
+            "end_slice_first_significant": float(t[end_sig]) if end_sig is not None else nan,
             "edge_speed": edge_slope, "edge_speed_se": edge_se,
             "peak_speed": peak_slope, "peak_speed_se": peak_se,
             "speed_samples": len(idx),
@@ -690,6 +692,7 @@ def compare(study, study_bin, wave_ratio, rise_ratio):
                           about(v, 40.0, u), f"about: within {ABOUT:.0%} of 40 s widened by {SIGNIFICANT:g} u",
                           "first sample at which the wave includes the end slice at the low cap; the crossing lies within one "
                           "sample interval before it", per_run=[s["arrival_time"] for s in sm],
+                          end_slice_first_significant=[s["end_slice_first_significant"] for s in sm],
                           recorded_front_arrival=[s["recorded_arrival_time"] for s in sm], ratio=wave_ratio))
         v, u = combine_times([s["dissolved_time"] for s in sm], interval)
         final = [s["amplitude_final"] / s["amplitude_max"] if finite(s["amplitude_max"]) and s["amplitude_max"] > 0 else nan for s in sm]
@@ -859,6 +862,7 @@ def write_outputs(out_dir, study, items, tables, interval, wave_ratio, rise_rati
         w.writerow(["" if row.get(c) is None else (json.dumps(row[c]) if isinstance(row[c], (list, dict, bool)) else row[c])
                     for c in CSV_COLUMNS])
     write_atomic(out_dir / "comparison.csv", buf.getvalue())
+    write_atomic(out_dir / "comparison.md", markdown(items))
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(("replica", "run_key", "half", "t", "edge", "peak_z", "amplitude"))
@@ -879,6 +883,31 @@ def write_outputs(out_dir, study, items, tables, interval, wave_ratio, rise_rati
                     r = clean(r)
                     w.writerow([run["replica"]] + ["" if r[c] is None else r[c] for c in cols])
         write_atomic(out_dir / "fig4_sections.csv", buf.getvalue())
+
+
+def shown(v, u=None, unit=""):
+    """A value for the eye: 4 significant digits, '± u' (2 digits), lists and booleans as JSON."""
+    v = clean(v)
+    if isinstance(v, (list, dict, bool)) or v is None:
+        text = json.dumps(v)
+    elif isinstance(v, float):
+        text = f"{v:.4g}"
+    else:
+        text = str(v)
+    if finite(u):
+        text += f" ± {u:.2g}"
+    return text + (f" {unit}" if unit and v is not None else "")
+
+
+def markdown(items):
+    """comparison.md: the items as a table, for docs/results.md (the 'why' is the author's)."""
+    lines = ["| id | the paper | paper's value | segwave | verdict | criterion |", "|---|---|---|---|---|---|"]
+    for i in items:
+        d = i.d
+        cells = [f"`{d['id']}`", d["paper_statement"], shown(d["paper_value"]), shown(d["value"], d["uncertainty"], d["unit"]),
+                 d["verdict"], d["criterion"]]
+        lines.append("| " + " | ".join(str(c).replace("|", "/") for c in cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def without_tracks(tables):
