@@ -376,26 +376,31 @@ def snapshot_files(run_dir):
     return sorted(p for p in d.iterdir() if p.name.startswith("snapshot-") and p.suffix == ".h5")
 
 
-def fig4_snapshots(study, ratio):
-    """{key: [(paper time, snapshot path, its time)]} of the runs at the ratio with snapshots near the paper's times."""
+def fig4_snapshots(study, ratio, times=PAPER_TIMES):
+    """{key: [(row, requested time, snapshot path, its time)]} of the runs at the ratio with
+    snapshots near the requested times (the paper's, by default): within SNAPSHOT_TOLERANCE and
+    half the smallest gap between the times."""
     import h5py
+    requested = list(times)
+    gaps = [b - a for a, b in zip(sorted(requested), sorted(requested)[1:])]
+    tolerance = min([SNAPSHOT_TOLERANCE] + [g / 2 for g in gaps])
     out = {}
     for key, _ in runs_at(study.db, ratio):
         files = snapshot_files(study.root / "runs" / key)
         if not files:
             continue
-        times = []
+        found = []
         for f in files:
             try:
                 with h5py.File(f, "r") as h:
-                    times.append((float(h["segwave"].attrs["time"]), f))
+                    found.append((float(h["segwave"].attrs["time"]), f))
             except (OSError, KeyError):
                 continue
         chosen = []
-        for T in PAPER_TIMES:
-            near = min(times, key=lambda x: abs(x[0] - T), default=None)
-            if near is not None and abs(near[0] - T) <= SNAPSHOT_TOLERANCE + 1e-9:
-                chosen.append((T, near[1], near[0]))
+        for row, T in enumerate(requested):
+            near = min(found, key=lambda x: abs(x[0] - T), default=None)
+            if near is not None and abs(near[0] - T) <= tolerance + 1e-9:
+                chosen.append((row, T, near[1], near[0]))
         if chosen:
             out[key] = chosen
     return out
@@ -526,7 +531,7 @@ def summarize_section(sec, panels):
 
 # ---- the comparison ------------------------------------------------------------------------------
 
-def compare(study, study_bin, wave_ratio, rise_ratio):
+def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES):
     items, tables = [], {}
     interval = nan
     key0 = runs_at(study.db, study.ratios[0])[0][0]
@@ -738,7 +743,7 @@ def compare(study, study_bin, wave_ratio, rise_ratio):
                           sd_in_time=mean([a["sd_in_time"] for a in angles])))
 
     # Fig. 4.
-    fig4 = fig4_measures(study, study_bin, wave_ratio)
+    fig4 = fig4_measures(study, study_bin, wave_ratio, fig4_times)
     tables["fig4"] = fig4
     if fig4:
         add_fig4_items(items, fig4)
@@ -769,19 +774,19 @@ def boundary(fig2, name):
             "share": len(ok) / BOUNDARY_DRAWS}
 
 
-def fig4_measures(study, study_bin, ratio):
-    runs = fig4_snapshots(study, ratio)
+def fig4_measures(study, study_bin, ratio, times):
+    runs = fig4_snapshots(study, ratio, times)
     if not runs:
         return None
     out = {"ratio": ratio, "runs": []}
     for key, chosen in runs.items():
         seed = int(run_params(study.db, key).get("scene.seed", "1"))
-        sections = [snapshot_sections(study_bin, f, seed, study.root) for _, f, _ in chosen]
+        sections = [snapshot_sections(study_bin, f, seed, study.root) for _, _, f, _ in chosen]
         first = sections[0]
         panels = cross_section_panels(first["drum_length"], first["slice_width"])
         out["runs"].append({"run_key": key, "replica": study.replica(key), "panels": panels,
-                            "rows": [{"paper_time": T, "snapshot_time": ts, "file": os.path.relpath(f, study.root)}
-                                     for T, f, ts in chosen],
+                            "rows": [{"row": row, "requested_time": T, "snapshot_time": ts,
+                                      "file": os.path.relpath(f, study.root)} for row, T, f, ts in chosen],
                             "summary": [summarize_section(s, panels) for s in sections],
                             "sections": sections})
     return out
@@ -789,11 +794,12 @@ def fig4_measures(study, study_bin, ratio):
 
 def add_fig4_items(items, fig4):
     run = fig4["runs"][0]
-    by_time = {round(r["paper_time"], 3): s for r, s in zip(run["rows"], run["summary"])}
+    # Rows by their place: the paper's 1.3, 10.3 and 30.5 s (or the times asked for instead).
+    by_row = {r["row"]: s for r, s in zip(run["rows"], run["summary"])}
     extra = {"run_key": run["run_key"], "ratio": fig4["ratio"]}
     crit_core = (f"a core: the large-volume share inside R/2 (below the top layer) exceeds that outside it by more "
                  f"than {CORE_MARGIN:g} spreads of its shuffled null, with at least {CORE_MIN_SHARE:.0%} large volume there")
-    s13 = by_time.get(1.3)
+    s13 = by_row.get(0)
     if s13:
         p = s13["panels"]
         ok = p[2]["core"] and not p[0]["core"] and (p[1]["c_core"] or 0) <= (p[2]["c_core"] or 0)
@@ -815,7 +821,7 @@ def add_fig4_items(items, fig4):
                           "of the top layer (centres within one large diameter below the fitted free surface)",
                           core_share=core, slice_share=s13["slice_share_reached"], large_in_top=s13["large_in_top_reached"],
                           large_in_core=s13["large_in_core_reached"], **extra))
-    s103 = by_time.get(10.3)
+    s103 = by_row.get(1)
     if s103:
         far13 = s13["core_far"] if s13 else nan
         far = s103["core_far"]
@@ -831,7 +837,7 @@ def add_fig4_items(items, fig4):
                           [x["core"] for x in p], nan, "", "no data" if gone is None else ("agrees" if gone else "differs"),
                           "(e) and (f) have no core where (c) had one at 1.3 s", crit_core, core_near=s103["core_near"],
                           c_core=[x["c_core"] for x in p], **extra))
-    s305 = by_time.get(30.5)
+    s305 = by_row.get(2)
     if s305:
         items.append(Item("fig4.no_core_30.5", "t = 30.5 s: the whole core has dissolved, a well-mixed state throughout (g)-(i)", 0,
                           s305["core_slices"], nan, "slices", "agrees" if s305["core_slices"] == 0 else "differs",
@@ -879,7 +885,7 @@ def write_outputs(out_dir, study, items, tables, interval, wave_ratio, rise_rati
         w.writerow(("replica",) + cols)
         for run in tables["fig4"]["runs"]:
             for sec in run["sections"]:
-                for r in sec["slices"]:
+                for r in sec["small_half"]:
                     r = clean(r)
                     w.writerow([run["replica"]] + ["" if r[c] is None else r[c] for c in cols])
         write_atomic(out_dir / "fig4_sections.csv", buf.getvalue())
@@ -941,9 +947,11 @@ def main(argv=None):
     ap.add_argument("--study", default=default_study_binary(), help="the study binary (for `study observe`)")
     ap.add_argument("--wave-ratio", type=float, default=0.5, help="ratio of Fig. 3(b) and Fig. 4 (default 0.5)")
     ap.add_argument("--rise-ratio", type=float, default=2.0, help="ratio of Fig. 3(a) (default 2)")
+    ap.add_argument("--fig4-times", type=float, nargs=3, default=PAPER_TIMES, metavar="T",
+                    help="the three times of Fig. 4's rows [s] (default 1.3 10.3 30.5, the paper's)")
     args = ap.parse_args(argv)
     study = Study(args.results)
-    items, tables, interval = compare(study, args.study, args.wave_ratio, args.rise_ratio)
+    items, tables, interval = compare(study, args.study, args.wave_ratio, args.rise_ratio, args.fig4_times)
     write_outputs(args.out, study, items, tables, interval, args.wave_ratio, args.rise_ratio)
     for i in items:
         d = i.d

@@ -171,7 +171,9 @@ def synthetic():
 
     # Fig. 4.
     f4 = doc["tables"]["fig4"]["runs"][0]
-    check([f4["rows"][k]["paper_time"] for k in range(3)] == [1.3, 10.3, 30.5], "Fig. 4 rows at 1.3, 10.3, 30.5 s")
+    check([f4["rows"][k]["requested_time"] for k in range(3)] == [1.3, 10.3, 30.5] and
+          all(near(f4["rows"][k]["snapshot_time"], t, 1e-9) for k, t in enumerate((1.3, 10.3, 30.5))),
+          "Fig. 4 rows: the snapshots at 1.3, 10.3, 30.5 s")
     for k, t in enumerate(("1.3", "10.3", "30.5")):
         s, want = f4["summary"][k], truth["fig4"][t]
         check([p["core"] for p in s["panels"]] == want["core_at"], f"t = {t} s: cores in (a)-(c) as built {want['core_at']}")
@@ -215,7 +217,9 @@ def synthetic():
 def tiny_study():
     d = work / "tiny"
     d.mkdir(parents=True)
-    text = (source / "examples" / "tiny.toml").read_text()
+    # Snapshots for Fig. 4 at three times of the tiny run, written by the worker as the sweep asks.
+    text = (source / "examples" / "tiny.toml").read_text().replace(
+        "[run]\n", "[run]\nsnapshot_times = [0.01, 0.03, 0.05]\nsnapshot_ratios = [0.5]\n")
     (d / "tiny.toml").write_text(text)
     env = dict(os.environ, OMP_NUM_THREADS="1")
     res = subprocess.run([study_bin, "run", str(d / "tiny.toml")], capture_output=True, text=True, env=env)
@@ -225,12 +229,22 @@ def tiny_study():
     # The sweep drops ratio 1: its run stays in the database, and the pipeline leaves it out.
     (d / "tiny.toml").write_text(text.replace("density_ratio = [0.5, 1.0, 2.0]", "density_ratio = [0.5, 2.0]"))
     out = d / "paper"
-    res = run([d / "tiny.toml", "--out", out])
+    res = run([d / "tiny.toml", "--out", out, "--fig4-times", "0.01", "0.03", "0.05"])
     check("left out 1 runs" in res.stdout, f"the run the sweep no longer has is left out ({res.stdout.strip()})")
-    check("skipped fig4.png" in res.stdout, "no snapshots: Fig. 4 skipped, and said so")
     doc = check_outputs(out, [0.5, 2.0], [1, 1], 11, 4, ["fig2.png", "fig3a_ratio2_q.png", "fig3b_ratio0.5_q_excess.png",
-                                                         "front.png", "c_large.png", "angle_of_repose.png"])
-    skipped = json.loads((out / "manifest.json").read_text())["skipped"]
+                                                         "front.png", "c_large.png", "angle_of_repose.png", "fig4.png"])
+    check(len(list((out / "runs").rglob("snapshot-*.h5"))) == 3 and len(list((out / "runs").rglob("params.txt"))) == 1,
+          "the worker's three snapshots and their params.txt are copied")
+    f4 = doc["tables"]["fig4"]["runs"][0]
+    check(all(near(r["snapshot_time"], t, 1e-5) for r, t in zip(f4["rows"], (0.01, 0.03, 0.05))) and len(f4["rows"]) == 3,
+          "Fig. 4 from the worker's snapshots at 0.01, 0.03, 0.05 s (whole steps)")
+    check(rows(out / "fig4_sections.csv")[0][:3] == ["replica", "t", "slice"] and len(rows(out / "fig4_sections.csv")) == 1 + 3 * 2,
+          "fig4_sections.csv: the two small-half slices of each snapshot")
+    check({i["id"] for i in doc["items"]} >= {"fig4.core_near_interface_1.3", "fig4.no_large_at_surface_1.3", "fig4.no_core_30.5"},
+          "Fig. 4's items from real snapshots")
+    res = run([d / "tiny.toml", "--out", d / "paper-default"])
+    check("skipped fig4.png" in res.stdout, "no snapshots near the paper's times: Fig. 4 skipped, and said so")
+    skipped = json.loads((d / "paper-default" / "manifest.json").read_text())["skipped"]
     check([s["name"] for s in skipped] == ["fig4.png"], "the manifest says what was skipped")
     check(all(i["verdict"] in ("agrees", "differs", "inconclusive", "no data", "reported") for i in doc["items"]),
           "every item of a real (if far too short) study has a verdict")
