@@ -354,7 +354,7 @@ def run_rise(study, key, column):
             "t90_drum_mean": first_crossing(ts, np.nan_to_num(m), 0.9 * plateau_mean) if plateau_mean > NEAR_ZERO else nan,
             "t50_per_distance": slope, "t50_per_distance_se": se, "t50_rank_correlation": rho,
             "t50_per_distance_small_half": halves_fit["small"][0], "t50_per_distance_large_half": halves_fit["large"][0],
-            "slices_risen": len(t90s), "slices": rows}
+            "slices_risen": len(t90s)}
 
 
 def angle_plateau(study, key):

@@ -12,7 +12,6 @@ Exit 77 (skipped) when /usr/bin/python3 lacks numpy, matplotlib or h5py (scripts
 import csv
 import hashlib
 import json
-import math
 import os
 import pathlib
 import shutil
