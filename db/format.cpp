@@ -176,13 +176,19 @@ std::string json_string(const std::string& s) {
 
 std::string format_number(double value) { return std::isfinite(value) ? double_text(value, 0) : "null"; }
 
-std::string axes_json(const std::vector<std::pair<std::string, double>>& axes) {
+std::string axes_json(const std::vector<std::pair<std::string, AxisValue>>& axes) {
   std::string out = "{";
   for (std::size_t i = 0; i < axes.size(); ++i) {
     if (i) out += ',';
     out += json_string(axes[i].first);
     out += ':';
-    out += format_number(axes[i].second);
+    const AxisValue& v = axes[i].second;
+    if (const double* x = std::get_if<double>(&v))
+      out += format_number(*x);
+    else if (const bool* flag = std::get_if<bool>(&v))
+      out += *flag ? "true" : "false";
+    else
+      out += json_string(std::get<std::string>(v));
   }
   return out + "}";
 }

@@ -11,6 +11,7 @@
 #include <variant>
 #include <vector>
 
+#include "params.h"
 #include "records.h"
 
 namespace segwave::db {
@@ -54,8 +55,9 @@ std::string json_string(const std::string& s);
 // Shortest round-trip decimal of a finite double ("0.1", "1e-05", "-0"); "null" otherwise.
 std::string format_number(double value);
 
-// A JSON object of name -> number pairs in the given order, numbers as format_number:
-// {"numerics.stiffness_scale":0.1}. For RunRow::axes_json.
-std::string axes_json(const std::vector<std::pair<std::string, double>>& axes);
+// A JSON object of name -> value pairs in the given order: numbers as format_number, flags as
+// true / false, names as strings: {"numerics.stiffness_scale":0.1,"numerics.integrator":
+// "predictor_verlet"}. For RunRow::axes_json.
+std::string axes_json(const std::vector<std::pair<std::string, AxisValue>>& axes);
 
 }  // namespace segwave::db

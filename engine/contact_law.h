@@ -31,11 +31,18 @@ inline double contact_time(double k_n, double effective_mass, double restitution
   return std::numbers::pi / (omega0 * std::sqrt(1.0 - zeta * zeta));
 }
 
-// Largest omega0 * dt for which velocity Verlet (force at the half-step velocity) stays
-// stable on one damped contact: 2 (sqrt(1 + zeta^2) - zeta).
-inline double verlet_stability_limit(double zeta) {
-  return 2.0 * (std::sqrt(1.0 + zeta * zeta) - zeta);
+// Largest omega0 * dt for which an explicit integrator stays stable on one damped contact,
+// where `damping_weight` kappa says how much the integrator's error weighs the dashpot: the
+// step map has the eigenvalue -1 where (omega0 dt)^2 / 4 + kappa zeta omega0 dt = 1, so
+// omega0 dt < 2 (sqrt(1 + kappa^2 zeta^2) - kappa zeta). kappa = 1: velocity Verlet (force at
+// the half-step velocity); kappa = 2: predictor Verlet (force at v_n + dt a_n). docs/physics.md.
+inline double explicit_stability_limit(double zeta, double damping_weight) {
+  const double kz = damping_weight * zeta;
+  return 2.0 * (std::sqrt(1.0 + kz * kz) - kz);
 }
+
+// Velocity Verlet's limit: 2 (sqrt(1 + zeta^2) - zeta).
+inline double verlet_stability_limit(double zeta) { return explicit_stability_limit(zeta, 1.0); }
 
 struct NormalLaw {
   double k_n;      // normal stiffness [N/m]

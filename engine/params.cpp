@@ -38,6 +38,8 @@ void visit_params(P& p, Visit&& visit) {
   visit("contact.k_s_ratio", p.contact.k_s_ratio);
   visit("contact.gamma_s_ratio", p.contact.gamma_s_ratio);
   visit("contact.clip_attraction", p.contact.clip_attraction);
+  visit("contact.wall_friction", p.contact.wall_friction);
+  visit("contact.rotation", p.contact.rotation);
   visit("numerics.dt", p.numerics.dt);
   visit("numerics.steps_per_contact", p.numerics.steps_per_contact);
   visit("numerics.stiffness_scale", p.numerics.stiffness_scale);
@@ -56,7 +58,7 @@ void visit_params(P& p, Visit&& visit) {
   visit("scene.fill_fraction", p.scene.fill_fraction);
   visit("scene.solid_fraction", p.scene.solid_fraction);
   visit("scene.seed", p.scene.seed);
-  visit("scene.settle_ke_fraction", p.scene.settle_ke_fraction);
+  visit("scene.settle_speed_fraction", p.scene.settle_speed_fraction);
   visit("scene.settle_max_time", p.scene.settle_max_time);
   visit("observe.sample_interval", p.observe.sample_interval);
   visit("observe.segregation.slice_width", p.observe.segregation.slice_width);
@@ -75,6 +77,7 @@ std::string to_text(uint64_t v) { return num(v); }
 std::string to_text(int v) { return std::to_string(v); }
 std::string to_text(bool v) { return flag(v); }
 std::string to_text(Integrator v) { return integrator_name(v); }
+std::string to_text(WallFriction v) { return wall_friction_name(v); }
 
 void from_text(const std::string& key, const std::string& text, double& v) {
   std::size_t used = 0;
@@ -110,6 +113,10 @@ void from_text(const std::string& key, const std::string& text, bool& v) {
 void from_text(const std::string& key, const std::string& text, Integrator& v) {
   (void)key;
   v = integrator_from_name(text);
+}
+void from_text(const std::string& key, const std::string& text, WallFriction& v) {
+  (void)key;
+  v = wall_friction_from_name(text);
 }
 
 }  // namespace
@@ -154,16 +161,36 @@ std::string params_hash(const SimulationParams& p) {
 const char* integrator_name(Integrator integrator) {
   switch (integrator) {
     case Integrator::velocity_verlet: return "velocity_verlet";
-    case Integrator::symplectic_euler: return "symplectic_euler";
+    case Integrator::predictor_verlet: return "predictor_verlet";
   }
   return "?";
 }
 
+std::string integrator_names() { return "\"velocity_verlet\", \"predictor_verlet\""; }
+
 Integrator integrator_from_name(const std::string& name) {
   if (name == "velocity_verlet") return Integrator::velocity_verlet;
-  if (name == "symplectic_euler") return Integrator::symplectic_euler;
-  throw std::invalid_argument("numerics.integrator = \"" + name +
-                              "\": allowed values are \"velocity_verlet\", \"symplectic_euler\"");
+  if (name == "predictor_verlet") return Integrator::predictor_verlet;
+  const std::string head = "numerics.integrator = \"" + name + "\": ";
+  if (name == "symplectic_euler")
+    throw std::invalid_argument(head +
+                                "retired (it produced velocity Verlet's trajectory under another name, the "
+                                "leapfrog identity: docs/physics.md); allowed values are " + integrator_names());
+  throw std::invalid_argument(head + "allowed values are " + integrator_names());
+}
+
+const char* wall_friction_name(WallFriction law) {
+  switch (law) {
+    case WallFriction::spring: return "spring";
+    case WallFriction::viscous: return "viscous";
+  }
+  return "?";
+}
+
+WallFriction wall_friction_from_name(const std::string& name) {
+  if (name == "spring") return WallFriction::spring;
+  if (name == "viscous") return WallFriction::viscous;
+  throw std::invalid_argument("contact.wall_friction = \"" + name + "\": allowed values are \"spring\", \"viscous\"");
 }
 
 }  // namespace segwave

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <variant>
 
 namespace segwave {
 
@@ -25,6 +26,11 @@ struct DrumParams {
   double gravity = 9.81;   // acceleration along -y [m/s^2]
 };
 
+enum class WallFriction : int {
+  spring = 0,   // F_t = -k_s xi, xi the integral of the slip, truncated at mu_pw |F_n| (seed)
+  viscous = 1,  // F_t = -gamma_s v_t, capped at mu_pw |F_n|, no history
+};
+
 struct ContactParams {
   double k_n = 8000.0;            // normal stiffness before stiffness_scale [N/m]
   double restitution_pp = 0.58;   // particle-particle coefficient of restitution
@@ -34,11 +40,20 @@ struct ContactParams {
   double k_s_ratio = 2.0 / 7.0;   // wall tangential spring k_s = k_s_ratio * k_n (scaled)
   double gamma_s_ratio = 1.0;     // particle-particle gamma_s = gamma_s_ratio * gamma_n(pair)
   bool clip_attraction = false;   // false: seed formula, dashpot may pull at contact end
+  // Particle-wall tangential law: the seed's static-friction spring (history per particle and
+  // wall surface), or the particle-particle viscous law applied to the wall (no history),
+  // gamma_s = gamma_s_ratio * gamma_n(wall), capped at mu_pw |F_n|.
+  WallFriction wall_friction = WallFriction::spring;
+  // Particles rotate (seed). false: no torques, the angular velocities stay zero, and the
+  // tangential (rolling) mass of a contact is m_eff instead of 2/7 m_eff.
+  bool rotation = true;
 };
 
+// docs/physics.md, "Time integration". Symplectic Euler was retired: as written it produced
+// velocity Verlet's trajectory (the leapfrog identity); integrator_from_name says so.
 enum class Integrator : int {
-  velocity_verlet = 0,   // kick-drift-kick; forces use the half-step velocity
-  symplectic_euler = 1,  // v += dt a(x_n, v_n); x += dt v_{n+1}
+  velocity_verlet = 0,   // kick-drift-kick; velocity-dependent forces at the half-step velocity
+  predictor_verlet = 1,  // the same positions; dissipative forces at v* = v_n + dt a_n (2nd order)
 };
 
 struct NumericsParams {
@@ -63,9 +78,10 @@ struct SceneParams {
   double fill_fraction = 0.5;     // fraction of the drum volume the settled bed occupies
   double solid_fraction = 0.64;   // assumed solid fraction of the settled bed
   uint64_t seed = 1;              // placement jitter
-  // Settling in the resting drum ends when the mean kinetic energy per particle falls
-  // below settle_ke_fraction * m_small * g * d_small (checked every 200 steps) ...
-  double settle_ke_fraction = 1e-4;
+  // Settling in the resting drum ends when the rms particle speed sqrt(<|v|^2>) (unweighted,
+  // so independent of the densities) falls below settle_speed_fraction * sqrt(g d_small)
+  // (checked every 200 steps, after at least 0.05 s) ...
+  double settle_speed_fraction = 0.01;
   double settle_max_time = 3.0;   // ... or fails after this much simulated time [s]
 };
 
@@ -97,6 +113,10 @@ struct SimulationParams {
   ObservationSettings observe;
 };
 
+// One parameter's value as a sweep axis carries it (study/sweep.h, the database's axes column):
+// a number, a flag, or a name (numerics.integrator, contact.wall_friction).
+using AxisValue = std::variant<double, bool, std::string>;
+
 // Canonical "key = value" text (sorted keys, 17 significant digits): identical for equal
 // parameters however they were written. `threads` is excluded: it never changes results.
 std::string canonical_text(const SimulationParams& p);
@@ -108,7 +128,12 @@ SimulationParams params_from_canonical_text(const std::string& text);
 std::string params_hash(const SimulationParams& p);
 
 const char* integrator_name(Integrator integrator);
-// Throws std::invalid_argument listing the allowed names.
+// Throws std::invalid_argument listing the allowed names (and why symplectic_euler is gone).
 Integrator integrator_from_name(const std::string& name);
+// The allowed names, quoted, comma-separated: "\"velocity_verlet\", \"predictor_verlet\"".
+std::string integrator_names();
+const char* wall_friction_name(WallFriction law);
+// Throws std::invalid_argument listing the allowed names.
+WallFriction wall_friction_from_name(const std::string& name);
 
 }  // namespace segwave

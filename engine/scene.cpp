@@ -108,12 +108,21 @@ SimulationState place_particles(const SimulationParams& p) {
   return s;
 }
 
+double rms_speed(const SimulationState& s) {
+  if (s.size() == 0) return 0.0;
+  double sum = 0.0;
+  for (const Vec3& v : s.velocity) sum += v.squaredNorm();
+  return std::sqrt(sum / static_cast<double>(s.size()));
+}
+
 SettleReport settle(Simulation& sim, const std::function<void(const SettleReport&)>& progress,
                     const std::function<bool()>& stop) {
   const SimulationParams& p = sim.state().params;
   const DerivedConstants& c = sim.constants();
   SettleReport rep;
-  rep.ke_threshold = p.scene.settle_ke_fraction * c.mass[kSmall] * p.drum.gravity * p.scene.species[kSmall].diameter;
+  // A speed scale of the bed's own geometry, sqrt(g d_small): the criterion does not depend on
+  // the densities, so every density ratio of a sweep starts from an equally quiet bed.
+  rep.speed_threshold = p.scene.settle_speed_fraction * std::sqrt(p.drum.gravity * p.scene.species[kSmall].diameter);
   constexpr int kCheckEvery = 200;
   const int64_t max_steps = static_cast<int64_t>(std::ceil(p.scene.settle_max_time / c.dt));
   sim.set_divider(true);
@@ -121,6 +130,7 @@ SettleReport settle(Simulation& sim, const std::function<void(const SettleReport
     sim.run(kCheckEvery, /*omega_on=*/false);
     rep.steps += kCheckEvery;
     rep.time = static_cast<double>(rep.steps) * c.dt;
+    rep.rms_speed = rms_speed(sim.state());
     rep.ke_per_particle = kinetic_energy(sim.state(), c);
     if (progress) progress(rep);
     if (stop && stop()) {
@@ -128,12 +138,12 @@ SettleReport settle(Simulation& sim, const std::function<void(const SettleReport
       return rep;
     }
     // Require a minimum of 0.05 s so a bed placed at rest is not taken as settled before it falls.
-    if (rep.ke_per_particle < rep.ke_threshold && rep.time >= 0.05) break;
+    if (rep.rms_speed < rep.speed_threshold && rep.time >= 0.05) break;
     if (rep.steps >= max_steps)
       throw std::runtime_error("scene: the bed did not settle within scene.settle_max_time = " +
-                               std::to_string(p.scene.settle_max_time) + " s (kinetic energy per particle " +
-                               std::to_string(rep.ke_per_particle) + " J, threshold " +
-                               std::to_string(rep.ke_threshold) + " J)");
+                               std::to_string(p.scene.settle_max_time) + " s (rms particle speed " +
+                               std::to_string(rep.rms_speed) + " m/s, threshold scene.settle_speed_fraction * "
+                               "sqrt(g d_small) = " + std::to_string(rep.speed_threshold) + " m/s)");
   }
   sim.set_divider(false);
   sim.reset_clock();

@@ -24,15 +24,20 @@ SimulationState place_particles(const SimulationParams& p);
 
 struct SettleReport {
   int64_t steps = 0;
-  double time = 0;            // simulated settling time [s]
-  double ke_per_particle = 0; // at the end [J]
-  double ke_threshold = 0;    // [J]
-  bool stopped = false;       // `stop` asked to abandon settling (the bed is not settled)
+  double time = 0;             // simulated settling time [s]
+  double rms_speed = 0;        // sqrt(<|v|^2>) over the particles, at the end [m/s]
+  double speed_threshold = 0;  // settle_speed_fraction * sqrt(g d_small) [m/s]
+  double ke_per_particle = 0;  // mean kinetic energy per particle at the end, for reports [J]
+  bool stopped = false;        // `stop` asked to abandon settling (the bed is not settled)
 };
 
+// Root mean square of the particles' speeds, sqrt(<|v|^2>), unweighted [m/s].
+double rms_speed(const SimulationState& s);
+
 // Lets the placed bed settle under gravity in the resting drum, behind a frictionless divider
-// plate at z = 0 that is removed at t = 0 (so the interface stays sharp), until the mean kinetic energy
-// per particle falls below settle_ke_fraction * m_small g d_small (checked every 200 steps);
+// plate at z = 0 that is removed at t = 0 (so the interface stays sharp), until the rms particle
+// speed falls below settle_speed_fraction * sqrt(g d_small) (checked every 200 steps, after at
+// least 0.05 s; docs/physics.md, "Building the scene");
 // then restarts the clock: t = 0 is when rotation starts. Throws std::runtime_error if it
 // does not settle within settle_max_time. `progress` (optional) is called at each check;
 // `stop` (optional) too, after it: when it returns true, settle returns at once with

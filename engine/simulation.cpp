@@ -88,8 +88,8 @@ void validate(const SimulationParams& p) {
           p.scene.fill_fraction, "must be in (0, 1)");
   require(p.scene.solid_fraction > 0.0 && p.scene.solid_fraction <= 0.74, "scene.solid_fraction",
           p.scene.solid_fraction, "must be in (0, 0.74]");
-  require(finite_pos(p.scene.settle_ke_fraction), "scene.settle_ke_fraction", p.scene.settle_ke_fraction,
-          "must be > 0");
+  require(finite_pos(p.scene.settle_speed_fraction), "scene.settle_speed_fraction", p.scene.settle_speed_fraction,
+          "must be > 0 (a fraction of sqrt(g d_small))");
   require(finite_pos(p.scene.settle_max_time), "scene.settle_max_time", p.scene.settle_max_time,
           "must be > 0 [s]");
   const ObservationSettings& o = p.observe;
@@ -109,6 +109,11 @@ void validate(const SimulationParams& p) {
 
 DerivedConstants derive_constants(const SimulationParams& p, const bool present[kNumSpecies]) {
   DerivedConstants c;
+  c.integrator = p.numerics.integrator;
+  c.wall_friction = p.contact.wall_friction;
+  c.rotation = p.contact.rotation;
+  c.tangential_mass_factor = c.rotation ? 2.0 / 7.0 : 1.0;
+  c.damping_weight = c.integrator == Integrator::predictor_verlet ? 2.0 : 1.0;
   c.k_n = p.contact.k_n * p.numerics.stiffness_scale;
   c.k_s = p.contact.k_s_ratio * c.k_n;
   double d_min = std::numeric_limits<double>::infinity();
@@ -118,8 +123,9 @@ DerivedConstants derive_constants(const SimulationParams& p, const bool present[
     c.radius[s] = 0.5 * d;
     c.mass[s] = p.scene.species[s].density * sphere_volume(d);
     c.inv_mass[s] = 1.0 / c.mass[s];
-    c.inv_inertia[s] = 1.0 / (0.4 * c.mass[s] * c.radius[s] * c.radius[s]);
+    c.inv_inertia[s] = c.rotation ? 1.0 / (0.4 * c.mass[s] * c.radius[s] * c.radius[s]) : 0.0;
     c.gamma_n_pw[s] = normal_damping(c.k_n, c.mass[s], p.contact.restitution_pw);
+    c.gamma_s_pw[s] = p.contact.gamma_s_ratio * c.gamma_n_pw[s];
     c.contact_time_pw[s] = contact_time(c.k_n, c.mass[s], p.contact.restitution_pw);
     if (present[s]) d_min = std::min(d_min, d);
   }
@@ -151,15 +157,30 @@ DerivedConstants derive_constants(const SimulationParams& p, const bool present[
 }
 
 std::vector<StabilityLimit> stability_limits(const DerivedConstants& c) {
-  // The worst case of each limit over the pair kinds / species present.
-  StabilityLimit normal{"normal contact (omega0 dt < 2 (sqrt(1 + zeta^2) - zeta))", "", 0, 1, 0};
-  StabilityLimit spring{"wall tangential spring (sqrt(3.5 k_s / m) dt < 2)", "", 0, 2, 0};
-  StabilityLimit viscous{"viscous tangential (gamma_s dt / ((2/7) m_eff) < 2)", "", 0, 2, 0};
+  // The worst case of each limit over the pair kinds / species present. kappa weighs the
+  // dissipative forces (docs/physics.md, "Where methods fail"): one damped contact is stable
+  // for (omega0 dt)^2 / 4 + kappa zeta omega0 dt < 1, a viscous slip for lambda dt < 2 / kappa.
+  const double kappa = c.damping_weight;
+  const double viscous_limit = 2.0 / kappa;
+  const double f = c.tangential_mass_factor;
+  const std::string mass = c.rotation ? "(2/7) m" : "m";
+  const std::string kappa_text = kappa == 1.0 ? "" : std::to_string(static_cast<int>(kappa)) + " ";
+  StabilityLimit normal{"normal contact (omega0 dt < 2 (sqrt(1 + " + (kappa == 1.0 ? std::string("") : "4 ") +
+                            "zeta^2) - " + kappa_text + "zeta))",
+                        "", 0, 1, 0};
+  StabilityLimit spring{"wall tangential spring (sqrt(k_s / (" + mass + ")) dt < 2)", "", 0, 2, 0};
+  StabilityLimit wall_viscous{"viscous wall tangential (gamma_s dt / (" + mass + ") < " + fmt(viscous_limit) + ")",
+                              "", 0, viscous_limit, 0};
+  StabilityLimit viscous{"viscous tangential (gamma_s dt / (" + mass + "_eff) < " + fmt(viscous_limit) + ")", "", 0,
+                         viscous_limit, 0};
+  const auto max_dt_of_rate = [&](double rate) {
+    return rate > 0 ? viscous_limit / rate : std::numeric_limits<double>::infinity();
+  };
   double worst_normal = -1;
   const auto consider_normal = [&](const std::string& who, double m_eff, double gamma_n) {
     const double omega0 = std::sqrt(c.k_n / m_eff);
     const double zeta = gamma_n / (2.0 * std::sqrt(c.k_n * m_eff));
-    const double limit = verlet_stability_limit(zeta);
+    const double limit = explicit_stability_limit(zeta, kappa);
     const double value = omega0 * c.dt;
     if (value / limit > worst_normal) {
       worst_normal = value / limit;
@@ -169,22 +190,22 @@ std::vector<StabilityLimit> stability_limits(const DerivedConstants& c) {
   for (int a = 0; a < kNumSpecies; ++a) {
     if (!c.species_present[a]) continue;
     consider_normal(std::string(kSpeciesName[a]) + "-wall", c.mass[a], c.gamma_n_pw[a]);
-    const double w = std::sqrt(3.5 * c.k_s / c.mass[a]);
+    const double w = std::sqrt(c.k_s / (f * c.mass[a]));
     if (w * c.dt > spring.value) spring = {spring.name, kSpeciesName[a], w * c.dt, 2.0, 2.0 / w};
+    const double wall_rate = c.gamma_s_pw[a] / (f * c.mass[a]);
+    if (wall_rate * c.dt >= wall_viscous.value)
+      wall_viscous = {wall_viscous.name, kSpeciesName[a], wall_rate * c.dt, viscous_limit, max_dt_of_rate(wall_rate)};
     for (int b = a; b < kNumSpecies; ++b) {
       if (!c.species_present[b]) continue;
       const int k = a + b;
       const double m_eff = effective_mass(c.mass[a], c.mass[b]);
       consider_normal(kPairName[k], m_eff, c.gamma_n_pp[k]);
-      const double t_mass = (2.0 / 7.0) * m_eff;
-      const double v = c.gamma_s_pp[k] * c.dt / t_mass;
-      if (v >= viscous.value) {
-        viscous = {viscous.name, kPairName[k], v, 2.0,
-                   c.gamma_s_pp[k] > 0 ? 2.0 * t_mass / c.gamma_s_pp[k] : std::numeric_limits<double>::infinity()};
-      }
+      const double rate = c.gamma_s_pp[k] / (f * m_eff);
+      if (rate * c.dt >= viscous.value)
+        viscous = {viscous.name, kPairName[k], rate * c.dt, viscous_limit, max_dt_of_rate(rate)};
     }
   }
-  return {normal, spring, viscous};
+  return {normal, c.wall_friction == WallFriction::spring ? spring : wall_viscous, viscous};
 }
 
 double kinetic_energy(const SimulationState& s, const DerivedConstants& c) {
@@ -192,7 +213,8 @@ double kinetic_energy(const SimulationState& s, const DerivedConstants& c) {
   double sum = 0.0;
   for (std::size_t i = 0; i < s.size(); ++i) {
     const int sp = s.species[i];
-    sum += 0.5 * c.mass[sp] * s.velocity[i].squaredNorm() + 0.5 / c.inv_inertia[sp] * s.omega[i].squaredNorm();
+    sum += 0.5 * c.mass[sp] * s.velocity[i].squaredNorm();
+    if (c.rotation) sum += 0.5 / c.inv_inertia[sp] * s.omega[i].squaredNorm();
   }
   return sum / static_cast<double>(s.size());
 }
@@ -220,11 +242,14 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
     share_.assign(nt, 1.0 / nt);
   }
 
-  for (const StabilityLimit& lim : stability_limits(c_)) {
+  const std::vector<StabilityLimit> limits = stability_limits(c_);
+  double max_stable_dt = std::numeric_limits<double>::infinity();
+  for (const StabilityLimit& lim : limits) max_stable_dt = std::min(max_stable_dt, lim.max_dt);
+  for (const StabilityLimit& lim : limits) {
     if (lim.value < lim.limit) continue;
     const std::string msg = "time step dt = " + fmt(c_.dt) + " s violates the " + lim.name + " limit for " +
-                            lim.pair + ": value " + fmt(lim.value) + " >= " + fmt(lim.limit) +
-                            "; the largest stable dt is " + fmt(lim.max_dt) + " s";
+                            lim.pair + " (" + integrator_name(c_.integrator) + "): value " + fmt(lim.value) +
+                            " >= " + fmt(lim.limit) + "; the largest stable dt is " + fmt(max_stable_dt) + " s";
     if (!state_.params.numerics.allow_unstable_dt)
       throw std::invalid_argument(msg + " (set numerics.allow_unstable_dt to run anyway)");
     warnings_.push_back("warning: " + msg + " (running anyway: numerics.allow_unstable_dt)");
@@ -237,6 +262,17 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
                                   fmt(c_.radius[state_.species[i]]) + " m");
   for (auto& w : state_.wall_spring)
     if (w.size() != n) w.assign(n, Vec3::Zero());
+  // Without rotation the angular velocities are zero (a state from elsewhere may carry some).
+  if (!c_.rotation)
+    for (Vec3& w : state_.omega) w.setZero();
+  // The viscous wall law keeps no history.
+  if (c_.wall_friction == WallFriction::viscous)
+    for (auto& w : state_.wall_spring)
+      for (Vec3& h : w) h.setZero();
+  if (c_.integrator == Integrator::predictor_verlet) {
+    half_velocity_.assign(n, Vec3::Zero());
+    half_omega_.assign(n, Vec3::Zero());
+  }
   wall_mask_.assign(n, 0);
   static constexpr double kZero[3] = {0.0, 0.0, 0.0};
   for (std::size_t i = 0; i < n; ++i)
@@ -283,6 +319,10 @@ void Simulation::rebuild_neighbors(bool resort) {
     permute(state_.torque);
     for (auto& w : state_.wall_spring) permute(w);
     permute(wall_mask_);
+    if (!half_velocity_.empty()) {  // a rebuild between the opening kick and the forces
+      permute(half_velocity_);
+      permute(half_omega_);
+    }
     state_.reference_position = state_.position;
     ++state_.neighbor_builds;
   }
@@ -421,9 +461,13 @@ void Simulation::reset_clock() {
 // update, on plain doubles with the constants in locals, so that nothing round-trips through
 // a stack copy of a vector (a partial store followed by a wide load stalls the pipeline).
 // The operations and their order are those of the vector formulas in the comments.
+// run<kPredictor, kViscousWall>: kPredictor, predictor Verlet's step (the velocity arrays hold
+// v*, the half-step velocities are in u, wu); kViscousWall, the viscous wall law instead of the
+// spring. Compile-time, so that velocity Verlet with the spring runs the code it always ran.
 struct ParticlePass {
   using Update = Simulation::Update;
   double *x, *v, *w, *force, *torque;
+  const double *u, *wu;  // predictor Verlet's half-step velocities (else unused)
   const double* xref;
   double* spring[kNumWallSurfaces];
   const double* radius;
@@ -431,6 +475,7 @@ struct ParticlePass {
   uint8_t* wall_mask;
   const DerivedConstants* c;
   double k_n, k_s, dt, kick, mu_pw, R, half_length, g, wall_omega;
+  double torque_scale;  // 1, or 0 without rotation (no torques)
   bool clip, divider;
   Update update;
 
@@ -439,57 +484,83 @@ struct ParticlePass {
     double max_ratio = 0.0, max_disp_sq = 0.0, nonfinite_probe = 0.0;
   };
 
-  // Wall contact with the static-friction spring (seed eq. for F_s^pw). `nrm` points from the
-  // wall into the particle; `p` is the contact point on the wall surface.
+  // Wall contact. `nrm` points from the wall into the particle; `p` is the contact point on
+  // the wall surface. The normal dashpot (and the viscous wall law) see the velocities xv, wv
+  // (v*, w* under predictor Verlet); the spring integrates the slip of the half-step velocities
+  // xu, wu (the midpoint rule, as velocity Verlet does with xu = xv).
+  template <bool kPredictor, bool kViscousWall>
   __attribute__((always_inline)) inline void wall(int surface, int i, double overlap, const double nrm[3],
                                                   const double p[3], const double xv[3], const double wv[3],
-                                                  double ri, double gamma_n, double f[3], double cr[3],
+                                                  const double xu[3], const double wuv[3], double ri,
+                                                  double gamma_n, double gamma_s, double f[3], double cr[3],
                                                   Totals& tot) const {
-    double* hist = spring[surface] + 3 * i;
     ++tot.wall_contacts;
     tot.max_ratio = std::max(tot.max_ratio, overlap / ri);
     // wall velocity Omega x p; rel_v = v - r (w x n) - wall_v
     const double wall_v[3] = {-wall_omega * p[1], wall_omega * p[0], 0.0};
-    const double wxn[3] = {wv[1] * nrm[2] - wv[2] * nrm[1], wv[2] * nrm[0] - wv[0] * nrm[2],
-                           wv[0] * nrm[1] - wv[1] * nrm[0]};
+    const auto relative = [&](const double vel[3], const double spin[3], double rel[3]) {
+      const double wxn[3] = {spin[1] * nrm[2] - spin[2] * nrm[1], spin[2] * nrm[0] - spin[0] * nrm[2],
+                             spin[0] * nrm[1] - spin[1] * nrm[0]};
+      for (int k = 0; k < 3; ++k) rel[k] = (vel[k] - ri * wxn[k]) - wall_v[k];
+    };
     double rel[3];
-    for (int k = 0; k < 3; ++k) rel[k] = (xv[k] - ri * wxn[k]) - wall_v[k];
+    relative(xv, wv, rel);
     const double normal_speed = (rel[0] * nrm[0] + rel[1] * nrm[1]) + rel[2] * nrm[2];
     double f_n = k_n * overlap - gamma_n * normal_speed;
     if (clip && f_n < 0.0) f_n = 0.0;
-    double slip[3];
-    for (int k = 0; k < 3; ++k) slip[k] = rel[k] - normal_speed * nrm[k];
-    // Keep the history in the current tangent plane at its length, then integrate the slip.
-    double h[3] = {hist[0], hist[1], hist[2]};
-    const double h_n = (h[0] * nrm[0] + h[1] * nrm[1]) + h[2] * nrm[2];
-    if (h_n != 0.0) {
-      const double old_sq = (h[0] * h[0] + h[1] * h[1]) + h[2] * h[2];
-      for (int k = 0; k < 3; ++k) h[k] -= h_n * nrm[k];
-      const double new_sq = (h[0] * h[0] + h[1] * h[1]) + h[2] * h[2];
-      if (new_sq > 0.0) {
-        const double stretch = std::sqrt(old_sq / new_sq);
-        for (int k = 0; k < 3; ++k) h[k] *= stretch;
-      }
-    }
-    for (int k = 0; k < 3; ++k) h[k] += dt * slip[k];
     double f_t[3];
-    for (int k = 0; k < 3; ++k) f_t[k] = -k_s * h[k];
     const double cap = mu_pw * std::abs(f_n);
-    const double f_t_sq = (f_t[0] * f_t[0] + f_t[1] * f_t[1]) + f_t[2] * f_t[2];
-    if (f_t_sq > cap * cap) {
-      const double scale = cap / std::sqrt(f_t_sq);
-      for (int k = 0; k < 3; ++k) {
-        f_t[k] *= scale;
-        h[k] *= scale;  // truncate the spring at the Coulomb limit: h = -f_t / k_s
+    if constexpr (kViscousWall) {
+      // The particle-particle law on the wall: F_t = -gamma_s v_t, capped at mu |F_n|.
+      for (int k = 0; k < 3; ++k) f_t[k] = -(gamma_s * (rel[k] - normal_speed * nrm[k]));
+      const double f_t_sq = (f_t[0] * f_t[0] + f_t[1] * f_t[1]) + f_t[2] * f_t[2];
+      if (f_t_sq > cap * cap) {
+        const double scale = cap / std::sqrt(f_t_sq);
+        for (int k = 0; k < 3; ++k) f_t[k] *= scale;
       }
+    } else {
+      // Static-friction spring (seed eq. for F_s^pw).
+      double* hist = spring[surface] + 3 * i;
+      double slip[3];
+      if constexpr (kPredictor) {
+        double rel_u[3];
+        relative(xu, wuv, rel_u);
+        const double speed_u = (rel_u[0] * nrm[0] + rel_u[1] * nrm[1]) + rel_u[2] * nrm[2];
+        for (int k = 0; k < 3; ++k) slip[k] = rel_u[k] - speed_u * nrm[k];
+      } else {
+        for (int k = 0; k < 3; ++k) slip[k] = rel[k] - normal_speed * nrm[k];
+      }
+      // Keep the history in the current tangent plane at its length, then integrate the slip.
+      double h[3] = {hist[0], hist[1], hist[2]};
+      const double h_n = (h[0] * nrm[0] + h[1] * nrm[1]) + h[2] * nrm[2];
+      if (h_n != 0.0) {
+        const double old_sq = (h[0] * h[0] + h[1] * h[1]) + h[2] * h[2];
+        for (int k = 0; k < 3; ++k) h[k] -= h_n * nrm[k];
+        const double new_sq = (h[0] * h[0] + h[1] * h[1]) + h[2] * h[2];
+        if (new_sq > 0.0) {
+          const double stretch = std::sqrt(old_sq / new_sq);
+          for (int k = 0; k < 3; ++k) h[k] *= stretch;
+        }
+      }
+      for (int k = 0; k < 3; ++k) h[k] += dt * slip[k];
+      for (int k = 0; k < 3; ++k) f_t[k] = -k_s * h[k];
+      const double f_t_sq = (f_t[0] * f_t[0] + f_t[1] * f_t[1]) + f_t[2] * f_t[2];
+      if (f_t_sq > cap * cap) {
+        const double scale = cap / std::sqrt(f_t_sq);
+        for (int k = 0; k < 3; ++k) {
+          f_t[k] *= scale;
+          h[k] *= scale;  // truncate the spring at the Coulomb limit: h = -f_t / k_s
+        }
+      }
+      for (int k = 0; k < 3; ++k) hist[k] = h[k];
     }
-    for (int k = 0; k < 3; ++k) hist[k] = h[k];
     for (int k = 0; k < 3; ++k) f[k] += f_n * nrm[k] + f_t[k];
     cr[0] += nrm[1] * f_t[2] - nrm[2] * f_t[1];  // n x F_t
     cr[1] += nrm[2] * f_t[0] - nrm[0] * f_t[2];
     cr[2] += nrm[0] * f_t[1] - nrm[1] * f_t[0];
   }
 
+  template <bool kPredictor, bool kViscousWall>
   void run(int first, int last, Totals& tot) const {
     const double reach_of[kNumSpecies] = {R - c->radius[0], R - c->radius[1]};
     for (int i = first; i < last; ++i) {
@@ -498,9 +569,17 @@ struct ParticlePass {
       const double xi[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
       const double vi[3] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
       const double wi[3] = {w[3 * i], w[3 * i + 1], w[3 * i + 2]};
+      // Where the closing kick starts and what the wall spring integrates: the half-step
+      // velocities (velocity Verlet: the arrays themselves).
+      double ui[3], wui[3];
+      for (int k = 0; k < 3; ++k) {
+        ui[k] = kPredictor ? u[3 * i + k] : vi[k];
+        wui[k] = kPredictor ? wu[3 * i + k] : wi[k];
+      }
       const double ri = radius[i];
       const int si = species[i];
       const double gamma_n = c->gamma_n_pw[si];
+      const double gamma_s = kViscousWall ? c->gamma_s_pw[si] : 0.0;
       uint8_t touching = wall_mask[i];
       const auto no_wall = [&](int surface) {
         if (touching & (1u << surface)) {
@@ -509,14 +588,19 @@ struct ParticlePass {
           touching &= static_cast<uint8_t>(~(1u << surface));
         }
       };
+      // The spring law marks the surfaces whose history may be non-zero; the viscous one has none.
+      const auto touch = [&](int surface) {
+        if (!kViscousWall) touching |= 1u << surface;
+      };
       const double rp_sq = xi[0] * xi[0] + xi[1] * xi[1];
       const double reach = reach_of[si];
       if (rp_sq > reach * reach) {
         const double rp = std::sqrt(rp_sq);
         const double nrm[3] = {-xi[0] / rp, -xi[1] / rp, 0.0};
         const double p[3] = {xi[0] * (R / rp), xi[1] * (R / rp), xi[2]};
-        touching |= 1u << kMantle;
-        wall(kMantle, i, ri - (R - rp), nrm, p, vi, wi, ri, gamma_n, f, cr, tot);
+        touch(kMantle);
+        wall<kPredictor, kViscousWall>(kMantle, i, ri - (R - rp), nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f,
+                                       cr, tot);
       } else {
         no_wall(kMantle);
       }
@@ -524,8 +608,9 @@ struct ParticlePass {
       if (low_overlap > 0.0) {
         const double nrm[3] = {0.0, 0.0, 1.0};
         const double p[3] = {xi[0], xi[1], -half_length};
-        touching |= 1u << kCapLow;
-        wall(kCapLow, i, low_overlap, nrm, p, vi, wi, ri, gamma_n, f, cr, tot);
+        touch(kCapLow);
+        wall<kPredictor, kViscousWall>(kCapLow, i, low_overlap, nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f, cr,
+                                       tot);
       } else {
         no_wall(kCapLow);
       }
@@ -533,8 +618,9 @@ struct ParticlePass {
       if (high_overlap > 0.0) {
         const double nrm[3] = {0.0, 0.0, -1.0};
         const double p[3] = {xi[0], xi[1], half_length};
-        touching |= 1u << kCapHigh;
-        wall(kCapHigh, i, high_overlap, nrm, p, vi, wi, ri, gamma_n, f, cr, tot);
+        touch(kCapHigh);
+        wall<kPredictor, kViscousWall>(kCapHigh, i, high_overlap, nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f,
+                                       cr, tot);
       } else {
         no_wall(kCapHigh);
       }
@@ -551,7 +637,7 @@ struct ParticlePass {
         }
       }
       f[1] -= c->mass[si] * g;
-      const double t[3] = {-ri * cr[0], -ri * cr[1], -ri * cr[2]};
+      const double t[3] = {(-ri * cr[0]) * torque_scale, (-ri * cr[1]) * torque_scale, (-ri * cr[2]) * torque_scale};
       for (int k = 0; k < 3; ++k) {
         force[3 * i + k] = f[k];
         torque[3 * i + k] = t[k];
@@ -561,22 +647,26 @@ struct ParticlePass {
       if (update != Update::none) {
         const double sv = kick * c->inv_mass[si], sw = kick * c->inv_inertia[si];
         for (int k = 0; k < 3; ++k) {
-          pa[k] = v[3 * i + k] = vi[k] + sv * f[k];
-          pb[k] = w[3 * i + k] = wi[k] + sw * t[k];
-        }
-        if (update == Update::kick_drift) {
-          double d[3];
-          for (int k = 0; k < 3; ++k) {
-            x[3 * i + k] = xi[k] + dt * pa[k];
-            d[k] = x[3 * i + k] - xref[3 * i + k];
-          }
-          tot.max_disp_sq = std::max(tot.max_disp_sq, (d[0] * d[0] + d[1] * d[1]) + d[2] * d[2]);
+          pa[k] = v[3 * i + k] = ui[k] + sv * f[k];
+          pb[k] = w[3 * i + k] = wui[k] + sw * t[k];
         }
       }
       // A non-finite force or torque makes the updated velocities non-finite, and a non-finite
       // position the next force, so this catches every blow-up within a step. x * 0 is 0 for
       // finite x and NaN otherwise: the probe sums to exactly 0 unless something is not finite.
       tot.nonfinite_probe += (((pa[0] + pa[1]) + (pa[2] + pb[0])) + (pb[1] + pb[2])) * 0.0;
+    }
+  }
+
+  // The instantiation for the constants' integrator and wall law (forces only: as velocity
+  // Verlet, the arrays hold the velocities the forces are evaluated at).
+  void run_for(int first, int last, Totals& tot) const {
+    const bool predictor = update != Update::none && c->integrator == Integrator::predictor_verlet;
+    const bool viscous = c->wall_friction == WallFriction::viscous;
+    if (predictor) {
+      viscous ? run<true, true>(first, last, tot) : run<true, false>(first, last, tot);
+    } else {
+      viscous ? run<false, true>(first, last, tot) : run<false, false>(first, last, tot);
     }
   }
 };
@@ -599,15 +689,20 @@ double wait_until(Ready ready) {
   return omp_get_wtime() - t0;
 }
 
-// Velocity Verlet's opening kick and drift of particles [first, last), on plain doubles:
+// The opening kick and drift of particles [first, last), on plain doubles (kick_v, kick_w:
+// dt/2 / m and dt/2 / I per species). Velocity Verlet:
 //   v += (dt/2 / m) F;  w += (dt/2 / I) T;  x += dt v
-// (kick_v, kick_w: dt/2 / m and dt/2 / I per species). Returns the largest squared
-// displacement from xref, (d0^2 + d1^2) + d2^2 (NaN compares false: a non-finite position
-// does not count here; the forces it gives are caught as non-finite).
+// Predictor Verlet (u, wu given): the same half-step velocities go to u, wu and move the
+// positions; the arrays get the predicted full-step velocities the forces will see:
+//   u = v + (dt/2 / m) F;  x += dt u;  v = u + (dt/2 / m) F  (= v_n + dt a_n), and so for w.
+// Returns the largest squared displacement from xref, (d0^2 + d1^2) + d2^2 (NaN compares
+// false: a non-finite position does not count here; the forces it gives are caught as
+// non-finite).
+template <bool kPredictor>
 double open_rows(int first, int last, double* __restrict x, double* __restrict v, double* __restrict w,
-                 const double* __restrict f, const double* __restrict t, const double* __restrict xref,
-                 const uint8_t* __restrict species, const double kick_v[kNumSpecies],
-                 const double kick_w[kNumSpecies], double dt) {
+                 double* __restrict u, double* __restrict wu, const double* __restrict f,
+                 const double* __restrict t, const double* __restrict xref, const uint8_t* __restrict species,
+                 const double kick_v[kNumSpecies], const double kick_w[kNumSpecies], double dt) {
   const double kv[kNumSpecies] = {kick_v[0], kick_v[1]}, kw[kNumSpecies] = {kick_w[0], kick_w[1]};
   double md = 0.0;
   for (int i = first; i < last; ++i) {
@@ -616,9 +711,18 @@ double open_rows(int first, int last, double* __restrict x, double* __restrict v
     double d[3];
     for (int k = 0; k < 3; ++k) {
       const std::size_t q = 3 * static_cast<std::size_t>(i) + k;
-      v[q] = v[q] + sv * f[q];
-      w[q] = w[q] + sw * t[q];
-      x[q] = x[q] + dt * v[q];
+      if constexpr (kPredictor) {
+        const double half_v = v[q] + sv * f[q], half_w = w[q] + sw * t[q];
+        u[q] = half_v;
+        wu[q] = half_w;
+        x[q] = x[q] + dt * half_v;
+        v[q] = half_v + sv * f[q];
+        w[q] = half_w + sw * t[q];
+      } else {
+        v[q] = v[q] + sv * f[q];
+        w[q] = w[q] + sw * t[q];
+        x[q] = x[q] + dt * v[q];
+      }
       d[k] = x[q] - xref[q];
     }
     md = std::max(md, (d[0] * d[0] + d[1] * d[1]) + d[2] * d[2]);
@@ -658,9 +762,8 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   const ContactParams& cp = s.params.contact;
   const double k_n = c_.k_n, k_s = c_.k_s, dt = c_.dt, h = 0.5 * c_.dt;
   const bool clip = cp.clip_attraction;
-  const Update update = mode == Mode::forces_only ? Update::none
-                        : mode == Mode::verlet    ? Update::half_kick
-                                                  : Update::kick_drift;
+  const Update update = mode == Mode::forces_only ? Update::none : Update::half_kick;
+  const bool predictor = c_.integrator == Integrator::predictor_verlet;
   const double half_skin_sq = 0.25 * c_.skin * c_.skin;
   const double blowup_ratio = s.params.numerics.blowup_overlap_fraction;
 
@@ -716,7 +819,12 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   pp.k_n = k_n;
   pp.k_s = k_s;
   pp.dt = dt;
-  pp.kick = update == Update::half_kick ? h : dt;
+  pp.kick = h;
+  double* half_v = predictor ? half_velocity_.data()->data() : nullptr;
+  double* half_w = predictor ? half_omega_.data()->data() : nullptr;
+  pp.u = half_v;
+  pp.wu = half_w;
+  pp.torque_scale = c_.rotation ? 1.0 : 0.0;
   pp.mu_pw = cp.mu_pw;
   pp.clip = clip;
   pp.R = s.params.drum.radius;
@@ -726,7 +834,7 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   pp.divider = divider_;
   pp.update = update;
 
-  double kick_v[kNumSpecies], kick_w[kNumSpecies];  // velocity Verlet's opening kick per species
+  double kick_v[kNumSpecies], kick_w[kNumSpecies];  // the opening kick per species
   for (int a = 0; a < kNumSpecies; ++a) {
     kick_v[a] = h * c_.inv_mass[a];
     kick_w[a] = h * c_.inv_inertia[a];
@@ -762,15 +870,18 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
       return r;
     };
     const auto open = [&](std::pair<int, int> rows) {
-      return open_rows(rows.first, rows.second, x->data(), v->data(), w->data(), fw->data(), tw->data(), xref->data(),
-                       sp, kick_v, kick_w, dt);
+      if (predictor)
+        return open_rows<true>(rows.first, rows.second, x->data(), v->data(), w->data(), half_v, half_w, fw->data(),
+                               tw->data(), xref->data(), sp, kick_v, kick_w, dt);
+      return open_rows<false>(rows.first, rows.second, x->data(), v->data(), w->data(), nullptr, nullptr, fw->data(),
+                              tw->data(), xref->data(), sp, kick_v, kick_w, dt);
     };
     double my_integrate = 0.0, my_pairs = 0.0;
     {
       const double t_start = omp_get_wtime();
       const auto rows = thread_rows();
       Arrival::Report r;
-      if (mode == Mode::verlet && !drifted) {
+      if (mode == Mode::steps && !drifted) {
         r.max_disp_sq = open(rows);
         publish_shadow(t, team);
       }
@@ -915,14 +1026,14 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
       }
       // (d) Pass 2: the block's contact sums are complete (no other thread adds to them now).
       ParticlePass::Totals tot;
-      pp.run(first, last, tot);
+      pp.run_for(first, last, tot);
       r.max_ratio = std::max(r.max_ratio, tot.max_ratio);
       r.wall_contacts = tot.wall_contacts;
       r.probe = tot.nonfinite_probe;
       const double t_open = omp_get_wtime();
-      bool moved = mode == Mode::euler;
+      bool moved = false;
       r.max_disp_sq = tot.max_disp_sq;
-      if (mode == Mode::verlet && k + 1 < m) {
+      if (mode == Mode::steps && k + 1 < m) {
         r.max_disp_sq = open(rows);
         moved = true;
       }
@@ -930,7 +1041,7 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
       // waited for their hand-over above).
       if (moved) publish_shadow(t, team);
       const double t_end = omp_get_wtime();
-      if (t == 0 && mode == Mode::verlet) my_integrate += t_end - t_open;
+      if (t == 0 && mode == Mode::steps) my_integrate += t_end - t_open;
       record_load(rows, t_end - t_start - waited);
       post(e + 1, r);
       if ((balance_start + k + 1) % kBalanceInterval == 0 && k + 1 < m) {
@@ -952,7 +1063,6 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
         r.add(arrival_[u].report[(e0 + m) & 1]);
     contacts_sum += r.pair_contacts;
     latest = r;
-    if (mode == Mode::euler) max_disp_sq_ = r.max_disp_sq;
   }
   const double region = omp_get_wtime() - t_region;
   timings_.integrate += t0_integrate;
@@ -1002,20 +1112,17 @@ void Simulation::run(int64_t n, bool omega_on) { run_steps(n, omega_on, /*lagged
 
 // `lagged`: several steps per parallel region, with a snapshot to repeat them from should one
 // blow up (advance() decides that a step later); otherwise one step per region. `drifted`:
-// velocity Verlet's opening kick and drift of the first step are done.
+// the opening kick and drift of the first step are done.
 void Simulation::run_steps(int64_t n, bool omega_on, bool lagged, bool drifted) {
   SimulationState& s = state_;
   const double wall_omega = omega_on ? s.params.drum.omega : 0.0;
-  const bool verlet = s.params.numerics.integrator == Integrator::velocity_verlet;
-  const double half_skin_sq = 0.25 * c_.skin * c_.skin;
   while (n > 0) {
-    if (!verlet && !(max_disp_sq_ <= half_skin_sq)) rebuild_neighbors(/*resort=*/true);
     const int64_t m = lagged ? n : 1;
     if (m > 1) {
       snapshot(/*save=*/true);
       snapshot_.drifted = drifted;
     }
-    const Outcome o = advance(m, wall_omega, verlet ? Mode::verlet : Mode::euler, drifted);
+    const Outcome o = advance(m, wall_omega, Mode::steps, drifted);
     count_steps(o.steps, omega_on);
     n -= o.steps;
     drifted = false;
@@ -1052,6 +1159,8 @@ void Simulation::snapshot(bool save) {
   copy(s.torque, snapshot_.torque);
   copy(s.wall_spring, snapshot_.wall_spring);
   copy(wall_mask_, snapshot_.wall_mask);
+  copy(half_velocity_, snapshot_.half_velocity);
+  copy(half_omega_, snapshot_.half_omega);
   copy(s.step, snapshot_.step);
   copy(s.time, snapshot_.time);
   copy(s.drum_angle, snapshot_.drum_angle);

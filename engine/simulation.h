@@ -29,14 +29,24 @@ struct DerivedConstants {
   double skin = 0;                // Verlet skin [m]
   double mass[kNumSpecies] = {};
   double inv_mass[kNumSpecies] = {};
-  double inv_inertia[kNumSpecies] = {};  // 1 / (2/5 m r^2)
+  double inv_inertia[kNumSpecies] = {};  // 1 / (2/5 m r^2); 0 without rotation
   double radius[kNumSpecies] = {};
   double gamma_n_pp[3] = {};      // per pair kind [kg/s]
   double gamma_s_pp[3] = {};      // per pair kind [kg/s]
   double gamma_n_pw[kNumSpecies] = {};
+  double gamma_s_pw[kNumSpecies] = {};  // viscous wall law: gamma_s_ratio * gamma_n_pw [kg/s]
   double contact_time_pp[3] = {};
   double contact_time_pw[kNumSpecies] = {};
   bool species_present[kNumSpecies] = {};
+  Integrator integrator = Integrator::velocity_verlet;
+  WallFriction wall_friction = WallFriction::spring;
+  bool rotation = true;
+  // A contact's tangential (rolling) mass over m_eff: 2/7 with rotation (1/m_t = 1/m_eff +
+  // r_i^2/I_i + r_j^2/I_j), 1 without.
+  double tangential_mass_factor = 2.0 / 7.0;
+  // How much the integrator's error weighs the dissipative forces in its stability limits
+  // (docs/physics.md): 1 for velocity Verlet, 2 for predictor Verlet.
+  double damping_weight = 1.0;
 };
 
 // Throws std::invalid_argument naming the parameter, its value and the allowed range.
@@ -45,14 +55,17 @@ void validate(const SimulationParams& p);
 // steps_per_contact when numerics.dt == 0.
 DerivedConstants derive_constants(const SimulationParams& p, const bool present[kNumSpecies]);
 
-// One of the three explicit-integration limits of docs/physics.md, for the worst pair.
+// One of the explicit-integration limits of docs/physics.md, for the worst pair.
 struct StabilityLimit {
-  std::string name;       // "normal contact", "wall tangential spring", "viscous tangential"
+  std::string name;       // "normal contact", "wall tangential spring" or "viscous wall tangential",
+                          // "viscous tangential" (with the formula)
   std::string pair;       // which pair kind or species sets it
   double value;           // the dimensionless number at the current dt
   double limit;           // the value at which the method fails
   double max_dt;          // largest stable dt [s]
 };
+// The limits that apply to the constants' integrator and laws: normal contact, the wall's
+// tangential law (spring or viscous) and the particle-particle viscous tangential law.
 std::vector<StabilityLimit> stability_limits(const DerivedConstants& c);
 
 // Thrown when a run becomes unphysical; the state must not be saved.
@@ -63,7 +76,7 @@ class BlowUpError : public std::runtime_error {
 
 // Wall-clock seconds spent in each part of the step since construction (for benchmarks).
 struct StepTimings {
-  double integrate = 0;  // velocity Verlet's opening kick and drift
+  double integrate = 0;  // the integrator's opening kick and drift
   double pairs = 0;      // pass 1: particle-particle contacts (as thread 0 sees it)
   double gather = 0;     // pass 2: walls, gravity, closing update, and the wait for the slowest thread
   double rebuild = 0;    // neighbour-list rebuilds (sorting included)
@@ -113,18 +126,17 @@ class Simulation {
   void set_divider(bool on) { divider_ = on; }
 
  public:
-  enum class Update { none, half_kick, kick_drift };  // what pass 2 does after the forces
+  enum class Update { none, half_kick };  // what pass 2 does after the forces
 
  private:
-  enum class Mode { forces_only, verlet, euler };
+  enum class Mode { forces_only, steps };
   struct Outcome {
     int64_t steps;  // steps completed
     enum class Stop { done, rebuild, blowup } stop;
   };
   void rebuild_neighbors(bool resort);
   // Up to m steps in one parallel region (m = 1 and forces_only: the forces at the current
-  // positions only, no step). `drifted`: velocity Verlet's opening kick and drift of the first
-  // step are done. Stops early when the list must be rebuilt (the next step's drift done) or
+  // positions only, no step). `drifted`: the opening kick and drift of the first step are done. Stops early when the list must be rebuilt (the next step's drift done) or
   // when a step blew up (found one step late; the state is then past it).
   Outcome advance(int64_t m, double wall_omega, Mode mode, bool drifted);
   void run_steps(int64_t n, bool omega_on, bool lagged, bool drifted);
@@ -184,6 +196,7 @@ class Simulation {
     std::vector<Vec3> position, velocity, omega, force, torque;
     std::array<std::vector<Vec3>, kNumWallSurfaces> wall_spring;
     std::vector<uint8_t> wall_mask;
+    std::vector<Vec3> half_velocity, half_omega;  // predictor_verlet, when drifted
     int64_t step = 0;
     double time = 0.0, drum_angle = 0.0, max_disp_sq = 0.0;
     bool drifted = false;
@@ -193,6 +206,11 @@ class Simulation {
   // Copies of x, v, w (same indices) that each thread writes for the particles that boundary
   // rows read, after it last moved them (publish_shadow); read instead of the originals.
   std::vector<double> shadow_x_, shadow_v_, shadow_w_;
+  // predictor_verlet only: between the opening kick and the closing one, the velocity arrays
+  // hold the predicted v* = v_n + dt a_n (what the forces see) and these the half-step
+  // velocities v_n + dt/2 a_n (what the positions moved with, the wall spring's slip, and where
+  // the closing kick starts). Scratch, not state: rebuilt by every opening kick.
+  std::vector<Vec3> half_velocity_, half_omega_;
   const detail::PairKernel* kernel_ = nullptr;    // SSE2 or AVX2 (same bits)
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;

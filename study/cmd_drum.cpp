@@ -31,7 +31,7 @@ int cmd_drum(const std::vector<std::string>& args) {
       ("sample", po::value(&sample)->default_value(sample), "observable sampling interval [s]")
       ("steps-per-contact", po::value(&spc)->default_value(spc), "dt = t_c,min / this")
       ("stiffness-scale", po::value(&stiffness)->default_value(stiffness), "multiplies K_n")
-      ("integrator", po::value(&integrator)->default_value(integrator), "velocity_verlet | symplectic_euler")
+      ("integrator", po::value(&integrator)->default_value(integrator), "velocity_verlet | predictor_verlet")
       ("seed", po::value(&seed)->default_value(seed), "placement seed")
       ("threads", po::value(&threads)->default_value(threads), "OpenMP threads (0 = default)");
   po::variables_map vm;
@@ -58,8 +58,8 @@ int cmd_drum(const std::vector<std::string>& args) {
   std::printf("%zu particles, dt = %.4g s (t_c,min / %g), skin %.3g m\n", sim.state().size(), c.dt, spc, c.skin);
   std::fflush(stdout);
   const SettleReport rep = settle(sim);
-  std::printf("settled in %.3f s simulated (%lld steps, %.1f s wall): KE per particle %.3g J < %.3g J\n", rep.time,
-              static_cast<long long>(rep.steps), wall(), rep.ke_per_particle, rep.ke_threshold);
+  std::printf("settled in %.3f s simulated (%lld steps, %.1f s wall): rms speed %.3g m/s < %.3g m/s\n", rep.time,
+              static_cast<long long>(rep.steps), wall(), rep.rms_speed, rep.speed_threshold);
   std::printf("%8s %11s %9s %8s %7s %7s %9s %9s %8s %8s\n", "t [s]", "KE/part [J]", "overlap/d", "contacts",
               "angle", "q_mean", "front [m]", "p-steps/s", "wall", "ETA");
   const int64_t total_steps = static_cast<int64_t>(std::llround(duration / c.dt));

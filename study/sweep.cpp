@@ -14,6 +14,7 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <variant>
 #include <set>
 #include <sstream>
 
@@ -30,7 +31,7 @@ namespace fs = std::filesystem;
 // The schema: every key a sweep file accepts, with its canonical parameter key (engine/params.cpp)
 // where it is a parameter of the run, its TOML type and what is allowed.
 
-enum class Kind { real, int32, int64, uint64, boolean, integrator, string, sweep, real_list };
+enum class Kind { real, int32, int64, uint64, boolean, integrator, wall_friction, string, sweep, real_list };
 
 struct KeySpec {
   const char* path;       // dotted key in the sweep file
@@ -64,7 +65,8 @@ const KeySpec kKeys[] = {
     {"particles.fill_fraction", "scene.fill_fraction", Kind::real, "a number in (0, 1)"},
     {"particles.solid_fraction", "scene.solid_fraction", Kind::real, "a number in (0, 0.74]"},
     {"particles.seed", "scene.seed", Kind::uint64, "an integer >= 0"},
-    {"particles.settle_ke_fraction", "scene.settle_ke_fraction", Kind::real, "a number > 0"},
+    {"particles.settle_speed_fraction", "scene.settle_speed_fraction", Kind::real,
+     "a number > 0 (of sqrt(g small_diameter))"},
     {"particles.settle_max_time", "scene.settle_max_time", Kind::real, "a number > 0 [s]"},
     {"contact.k_n", "contact.k_n", Kind::real, "a number > 0 [N/m]"},
     {"contact.restitution_pp", "contact.restitution_pp", Kind::real, "a number in (0, 1]"},
@@ -74,10 +76,12 @@ const KeySpec kKeys[] = {
     {"contact.k_s_ratio", "contact.k_s_ratio", Kind::real, "a number > 0"},
     {"contact.gamma_s_ratio", "contact.gamma_s_ratio", Kind::real, "a number >= 0"},
     {"contact.clip_attraction", "contact.clip_attraction", Kind::boolean, "true or false"},
+    {"contact.wall_friction", "contact.wall_friction", Kind::wall_friction, "\"spring\" or \"viscous\""},
+    {"contact.rotation", "contact.rotation", Kind::boolean, "true or false"},
     {"numerics.dt", "numerics.dt", Kind::real, "a number >= 0 [s] (0 = t_c,min / steps_per_contact)"},
     {"numerics.steps_per_contact", "numerics.steps_per_contact", Kind::real, "a number >= 1"},
     {"numerics.stiffness_scale", "numerics.stiffness_scale", Kind::real, "a number > 0"},
-    {"numerics.integrator", "numerics.integrator", Kind::integrator, "\"velocity_verlet\" or \"symplectic_euler\""},
+    {"numerics.integrator", "numerics.integrator", Kind::integrator, "\"velocity_verlet\" or \"predictor_verlet\""},
     {"numerics.skin", "numerics.skin", Kind::real, "a number >= 0 [m] (0 = 0.1 * smallest diameter)"},
     {"numerics.allow_unstable_dt", "numerics.allow_unstable_dt", Kind::boolean, "true or false"},
     {"numerics.blowup_overlap_fraction", "numerics.blowup_overlap_fraction", Kind::real, "a number in (0, 1]"},
@@ -104,7 +108,8 @@ const KeySpec kKeys[] = {
      "a list of numbers > 0 (e.g. [0.5, 2]), { start = , stop = , step = } or { start = , stop = , count = }"},
     {"sweep.replicas", "", Kind::sweep, "an integer in [1, 10000]"},
     {"sweep.axes", "", Kind::sweep,
-     "a table of \"parameter\" = [values] (e.g. \"numerics.stiffness_scale\" = [0.5, 1])"},
+     "a table of \"parameter\" = [values] (e.g. \"numerics.stiffness_scale\" = [0.5, 1], "
+     "\"numerics.integrator\" = [\"velocity_verlet\", \"predictor_verlet\"], \"contact.rotation\" = [true, false])"},
 };
 
 constexpr int kMaxReplicas = 10000;
@@ -281,6 +286,32 @@ std::optional<std::string> moved_key_hint(std::string_view path) {
   return it->second;
 }
 
+// "" when `name` is an allowed value of a name-valued parameter, else what is wrong with it.
+std::string name_problem(Kind kind, const std::string& name) {
+  try {
+    if (kind == Kind::integrator)
+      integrator_from_name(name);
+    else
+      wall_friction_from_name(name);
+  } catch (const std::invalid_argument&) {
+    if (kind == Kind::integrator && name == "symplectic_euler")
+      return "retired: it produced velocity Verlet's trajectory under another name (the leapfrog identity, "
+             "docs/physics.md)";
+    return kind == Kind::integrator ? "unknown integrator" : "unknown wall friction law";
+  }
+  return "";
+}
+
+bool is_numeric(Kind kind) { return kind == Kind::real || kind == Kind::int32 || kind == Kind::int64; }
+bool is_name(Kind kind) { return kind == Kind::integrator || kind == Kind::wall_friction; }
+
+// An axis value as it appears in messages: 0.5, true, "predictor_verlet".
+std::string show(const AxisValue& v) {
+  if (const double* x = std::get_if<double>(&v)) return show(*x);
+  if (const bool* b = std::get_if<bool>(&v)) return *b ? "true" : "false";
+  return "\"" + std::get<std::string>(v) + "\"";
+}
+
 // ---------------------------------------------------------------------------------------------
 
 struct Place {
@@ -294,14 +325,14 @@ struct Setting {
   Place where;
 };
 
-using AxisValues = std::vector<std::pair<std::string, double>>;  // one run's axis values
+using AxisValues = std::vector<std::pair<std::string, AxisValue>>;  // one run's axis values
 
 struct Axis {
   std::string canonical;  // canonical parameter key
   std::string written;    // the key as written in the file
-  bool integer = false;
-  std::vector<double> values;  // sorted
-  Place where;                 // the axis key
+  Kind kind = Kind::real;
+  std::vector<AxisValue> values;  // sorted: numbers ascending, false before true, names alphabetically
+  Place where;                    // the axis key
 };
 
 class Loader {
@@ -336,6 +367,7 @@ class Loader {
   }
 
   std::vector<double> read_values(const std::string& path, const toml::node& n, bool integer, bool positive = false);
+  std::vector<AxisValue> read_flags_or_names(const std::string& path, const toml::node& n, const KeySpec& spec);
   std::vector<double> read_range(const std::string& path, const toml::table& t, bool integer);
   void read_axes(const toml::table& axes, const std::string& prefix);
   void add_axis(const std::string& written, const toml::node& values, Place key_place);
@@ -469,11 +501,10 @@ bool Loader::check_type(const KeySpec& spec, const toml::node& v) {
     case Kind::string:
       return v.is_string() ? true : wrong();
     case Kind::integrator:
+    case Kind::wall_friction:
       if (!v.is_string()) return wrong();
-      try {
-        integrator_from_name(v.as_string()->get());
-      } catch (const std::invalid_argument&) {
-        error(p, head + "unknown integrator; allowed: " + spec.allowed);
+      if (const std::string why = name_problem(spec.kind, v.as_string()->get()); !why.empty()) {
+        error(p, head + why + "; allowed: " + spec.allowed);
         return false;
       }
       return true;
@@ -734,12 +765,13 @@ void Loader::add_axis(const std::string& written, const toml::node& values, Plac
   const KeySpec* spec = find_canonical(written);
   if (!spec) spec = find_key(written);
   const std::string axis_help =
-      "allowed: a numeric parameter by its canonical or sweep-file key, e.g. "
-      "\"numerics.stiffness_scale\" or \"drum.omega\" (docs/sweep-files.md)";
+      "allowed: a parameter of a run by its canonical or sweep-file key, e.g. "
+      "\"numerics.stiffness_scale\", \"drum.omega\", \"numerics.integrator\" or \"contact.rotation\" "
+      "(docs/sweep-files.md)";
   if (!spec) {
     std::vector<std::string> candidates;
     for (const KeySpec& k : kKeys)
-      if (*k.canonical && (k.kind == Kind::real || k.kind == Kind::int32 || k.kind == Kind::int64)) {
+      if (*k.canonical && k.kind != Kind::uint64) {
         candidates.emplace_back(k.canonical);
         candidates.emplace_back(k.path);
       }
@@ -751,13 +783,13 @@ void Loader::add_axis(const std::string& written, const toml::node& values, Plac
   const std::string canonical = spec->canonical;
   if (canonical == "scene.small.density" || canonical == "scene.large.density") {
     error(key_place,
-          "axis " + path + ": densities are swept by sweep.density_ratio; allowed: another numeric parameter");
+          "axis " + path + ": densities are swept by sweep.density_ratio; allowed: another parameter");
     return;
   }
   if (canonical == "scene.seed") {
     error(key_place, "axis " + path +
                          ": seeds are swept by sweep.replicas (replica r runs particles.seed + r); "
-                         "allowed: another numeric parameter");
+                         "allowed: another parameter");
     return;
   }
   if (canonical.empty()) {
@@ -765,9 +797,11 @@ void Loader::add_axis(const std::string& written, const toml::node& values, Plac
                          " is a setting shared by every run, not a parameter of one; " + axis_help);
     return;
   }
-  if (spec->kind != Kind::real && spec->kind != Kind::int32 && spec->kind != Kind::int64) {
-    error(key_place, "axis " + path + ": " + spec->path + " is not numeric (" + spec->allowed +
-                         "); allowed: a numeric parameter (write one sweep file per value of this one)");
+  if (canonical == "numerics.allow_unstable_dt") {
+    error(key_place, "axis " + path +
+                         ": the stability guard is not a model knob (an axis over it would run grid points "
+                         "past their limits unannounced); allowed: another parameter, or set "
+                         "numerics.allow_unstable_dt = true");
     return;
   }
   for (const Axis& a : axes_)
@@ -779,17 +813,73 @@ void Loader::add_axis(const std::string& written, const toml::node& values, Plac
   Axis axis;
   axis.canonical = canonical;
   axis.written = written;
-  axis.integer = spec->kind != Kind::real;
+  axis.kind = spec->kind;
   axis.where = key_place;
-  axis.values = read_values(path, values, axis.integer);
-  const double limit = spec->kind == Kind::int32 ? double(std::numeric_limits<int>::max()) : 9.0e15;
-  if (axis.integer)
-    for (double v : axis.values)
-      if (std::abs(v) > limit) {
+  if (is_numeric(spec->kind)) {
+    const bool integer = spec->kind != Kind::real;
+    const std::vector<double> numbers = read_values(path, values, integer);
+    const double limit = spec->kind == Kind::int32 ? double(std::numeric_limits<int>::max()) : 9.0e15;
+    for (double v : numbers) {
+      if (integer && std::abs(v) > limit) {
         error(key_place, path + ": the value " + show(v) + " is too large; allowed: " + spec->allowed);
         return;
       }
+      axis.values.emplace_back(v);
+    }
+  } else {
+    axis.values = read_flags_or_names(path, values, *spec);
+  }
   if (!axis.values.empty()) axes_.push_back(std::move(axis));
+}
+
+// The values of a boolean or name-valued axis: a list (or one value) of TOML booleans, or of
+// allowed names; no ranges, no duplicates; sorted (false before true, names alphabetically).
+std::vector<AxisValue> Loader::read_flags_or_names(const std::string& path, const toml::node& n, const KeySpec& spec) {
+  const bool flags = spec.kind == Kind::boolean;
+  const std::string allowed =
+      flags ? "a list of booleans, e.g. [false, true]" : std::string("a list of names, each ") + spec.allowed;
+  std::vector<std::pair<AxisValue, Place>> values;
+  const auto element = [&](const toml::node& e, const std::string& where) {
+    const Place ep = place_of(e.source());
+    const std::string head = path + where + " = " + show(e) + ": ";
+    if (flags ? !e.is_boolean() : !e.is_string()) {
+      error(ep, head + "wrong type (" + type_name(e) + "); allowed: " + allowed);
+      return;
+    }
+    if (flags) {
+      values.emplace_back(e.as_boolean()->get(), ep);
+      return;
+    }
+    const std::string name = e.as_string()->get();
+    if (const std::string why = name_problem(spec.kind, name); !why.empty()) {
+      error(ep, head + why + "; allowed: " + allowed);
+      return;
+    }
+    values.emplace_back(name, ep);
+  };
+  if (const auto* a = n.as_array()) {
+    if (a->empty()) {
+      error(place_of(n.source()), path + " = []: empty list; allowed: " + allowed);
+      return {};
+    }
+    for (std::size_t i = 0; i < a->size(); ++i) element(*a->get(i), "[" + std::to_string(i) + "]");
+  } else if (n.is_table()) {
+    error(place_of(n.source()), path + " = " + show(n) + ": a range takes numbers; allowed: " + allowed);
+    return {};
+  } else {
+    element(n, "");
+  }
+  std::stable_sort(values.begin(), values.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<AxisValue> out;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (i > 0 && values[i].first == values[i - 1].first) {
+      error(values[i].second, path + ": the value " + show(values[i].first) +
+                                  " appears twice; allowed: each value once (each would be the same run)");
+      continue;
+    }
+    out.push_back(values[i].first);
+  }
+  return out;
 }
 
 void Loader::read_study(Sweep& s) const {
@@ -975,7 +1065,7 @@ std::map<std::string, std::string> Loader::base_parameters() const {
       text = text17(*number(path));
     else if (spec->kind == Kind::boolean)
       text = v.as_boolean()->get() ? "true" : "false";
-    else if (spec->kind == Kind::integrator)
+    else if (is_name(spec->kind))
       text = v.as_string()->get();
     else
       text = std::to_string(v.as_integer()->get());
@@ -1075,8 +1165,15 @@ void Loader::expand(Sweep& s) {
       std::map<std::string, std::string> kv = base;
       AxisValues axis_values;
       for (std::size_t a = 0; a < axes.size(); ++a) {
-        const double v = axes[a].values[index[a]];
-        kv.at(axes[a].canonical) = axes[a].integer ? std::to_string(static_cast<int64_t>(v)) : text17(v);
+        const AxisValue& v = axes[a].values[index[a]];
+        std::string text;
+        if (const double* x = std::get_if<double>(&v))
+          text = axes[a].kind == Kind::real ? text17(*x) : std::to_string(static_cast<int64_t>(*x));
+        else if (const bool* flag = std::get_if<bool>(&v))
+          text = *flag ? "true" : "false";
+        else
+          text = std::get<std::string>(v);
+        kv.at(axes[a].canonical) = text;
         axis_values.emplace_back(axes[a].canonical, v);
       }
       std::string text;

@@ -31,9 +31,10 @@ struct RunSpec {
   std::string key;          // params_hash(params): the run key
   double density_ratio;     // small density / large density
   int replica;              // 0-based replica index (scene.seed = particles.seed + replica)
-  // Extra axis values by canonical key (engine/params.cpp), sorted by key,
-  // e.g. {"numerics.stiffness_scale", 0.5}.
-  std::vector<std::pair<std::string, double>> axes;
+  // Extra axis values by canonical key (engine/params.cpp), sorted by key, e.g.
+  // {"numerics.stiffness_scale", 0.5}, {"numerics.integrator", "predictor_verlet"},
+  // {"contact.rotation", false}.
+  std::vector<std::pair<std::string, AxisValue>> axes;
 };
 
 struct Sweep {

@@ -238,8 +238,8 @@ int run_worker(const JobSpec& job) {
           Progress p = who;
           p.phase = Phase::settling;
           p.settle_time = r.time;
-          p.settle_value = r.ke_per_particle;
-          p.settle_threshold = r.ke_threshold;
+          p.settle_value = r.rms_speed;
+          p.settle_threshold = r.speed_threshold;
           p.updated = unix_time();
           write_progress(dir.path(), p);
         },

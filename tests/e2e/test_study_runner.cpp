@@ -37,7 +37,7 @@ fs::path never_settling_run(const std::string& name) {
   p.drum.radius = 0.010;
   p.drum.length = 0.020;
   p.scene.n_total = 0;
-  p.scene.settle_ke_fraction = 1e-30;
+  p.scene.settle_speed_fraction = 1e-30;
   p.scene.settle_max_time = 100;
   std::ofstream(d / kParamsFile) << canonical_text(p);
   return d;
@@ -104,8 +104,8 @@ TEST(WorkerPhases, AWorkerWaitingForTheRunLockAnswersASignalWithinTwoSeconds) {
 TEST(StudyStatus, AWorkerRunningOutsideTheManagerIsShownLive) {
   // Run directories made by an interrupted `study run`, then a worker started by hand (as on
   // another machine or by a Slurm task): `study status` shows what it does now.
-  const fs::path d = study_dir("status-live", "settle_ke_fraction = 1e-3",
-                               "settle_ke_fraction = 1e-30\nsettle_max_time = 100");
+  const fs::path d = study_dir("status-live", "settle_speed_fraction = 0.03",
+                               "settle_speed_fraction = 1e-30\nsettle_max_time = 100");
   const Sweep sweep = load_sweep(d / "tiny.toml");
   ASSERT_EQ(study(d, {"status", (d / "tiny.toml").string()}, "none.out"), 2);  // no results yet
   Child c = spawn({SEGWAVE_STUDY_BINARY, "run", (d / "tiny.toml").string(), "--jobs", "1"}, (d / "run.out").string());

@@ -89,9 +89,36 @@ TEST(Determinism, UnknownSimdKernelIsRefused) {
   }
 }
 
-TEST(Determinism, SymplecticEulerIsThreadCountIndependentToo) {
-  const SimulationState one = run_small(1, kSteps, Integrator::symplectic_euler);
-  expect_identical(one, run_small(3, kSteps, Integrator::symplectic_euler));
+// Predictor Verlet keeps the half-step velocities in scratch arrays that are re-sorted with
+// the particles at a rebuild and saved with the blow-up snapshot: the bits must not depend on
+// the thread count either.
+TEST(Determinism, PredictorVerletIsThreadCountIndependentToo) {
+  const SimulationState one = run_small(1, kSteps, Integrator::predictor_verlet);
+  ASSERT_GT(one.neighbor_builds, 5) << "the run must span several neighbour-list rebuilds";
+  expect_identical(one, run_small(2, kSteps, Integrator::predictor_verlet));
+  expect_identical(one, run_small(3, kSteps, Integrator::predictor_verlet));
+}
+
+// The model-term switches change the pass-2 code that runs (compile-time variants): still one
+// thread's bits for any team.
+TEST(Determinism, ViscousWallWithoutRotationIsThreadCountIndependentToo) {
+  const auto run = [](int threads) {
+    SimulationParams p = test_scenes::small_drum();
+    p.numerics.threads = threads;
+    p.numerics.integrator = Integrator::predictor_verlet;
+    p.contact.wall_friction = WallFriction::viscous;
+    p.contact.rotation = false;
+    Simulation sim(place_particles(p));
+    sim.run(kSteps / 2, /*omega_on=*/false);
+    sim.run(kSteps / 2, /*omega_on=*/true);
+    return sim.state();
+  };
+  const SimulationState one = run(1);
+  for (const Vec3& w : one.omega) ASSERT_EQ(w, Vec3::Zero()) << "rotation off: the angular velocities stay zero";
+  for (const auto& springs : one.wall_spring)
+    for (const Vec3& h : springs) ASSERT_EQ(h, Vec3::Zero()) << "the viscous wall law keeps no history";
+  expect_identical(one, run(2));
+  expect_identical(one, run(3));
 }
 
 TEST(Determinism, SameSeedTwiceGivesIdenticalBits) {
@@ -107,7 +134,7 @@ TEST(Determinism, DifferentSeedGivesADifferentState) {
 // step late, docs/physics.md); step() takes one per region. Both, and any split of the steps
 // into calls, must give the same bits, across list rebuilds and with both integrators.
 TEST(Determinism, RunOfManyStepsEqualsOneStepAtATime) {
-  for (const Integrator integrator : {Integrator::velocity_verlet, Integrator::symplectic_euler}) {
+  for (const Integrator integrator : {Integrator::velocity_verlet, Integrator::predictor_verlet}) {
     const SimulationState placed = placed_small(integrator, 2);
     constexpr int64_t kRunSteps = 2500;
     Simulation whole{SimulationState(placed)};
@@ -131,7 +158,7 @@ TEST(Determinism, RunOfManyStepsEqualsOneStepAtATime) {
 // The thread count may change between calls of run() (`study bench --alternate` times one
 // run in blocks of steps with alternating counts): the state must stay that of one thread.
 TEST(Determinism, ChangingTheThreadCountBetweenCallsKeepsTheBits) {
-  for (const Integrator integrator : {Integrator::velocity_verlet, Integrator::symplectic_euler}) {
+  for (const Integrator integrator : {Integrator::velocity_verlet, Integrator::predictor_verlet}) {
     const SimulationState placed = placed_small(integrator, 1);
     constexpr int64_t kRunSteps = 3000;
     Simulation one{SimulationState(placed)};

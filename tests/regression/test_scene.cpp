@@ -81,7 +81,9 @@ TEST(Scene, SettledBedIsAtRestHalfFullWithASharpInterface) {
   std::printf("settled %zu particles: %.3f s simulated, %lld steps\n", sim.state().size(), rep.time,
               static_cast<long long>(rep.steps));
   const SimulationState& s = sim.state();
-  EXPECT_LT(rep.ke_per_particle, rep.ke_threshold);
+  EXPECT_LT(rep.rms_speed, rep.speed_threshold);
+  EXPECT_EQ(rep.rms_speed, rms_speed(s));
+  EXPECT_EQ(rep.speed_threshold, p.scene.settle_speed_fraction * std::sqrt(p.drum.gravity * 0.002));
   EXPECT_EQ(s.step, 0);  // t = 0 is when rotation starts
   EXPECT_EQ(s.time, 0.0);
   // Settling must be cheap next to a run of tens of seconds: well under one simulated second.
@@ -99,4 +101,25 @@ TEST(Scene, SettledBedIsAtRestHalfFullWithASharpInterface) {
   // Half-filled: the free surface lies near the axis, within two large diameters (wall
   // ordering and the assumed solid fraction 0.64 make the exact height uncertain).
   EXPECT_NEAR(top, 0.0, 2 * p.scene.species[kLarge].diameter);
+}
+
+// Issue 12: every density ratio of a sweep must start from an equally settled bed. The
+// criterion is an rms speed against sqrt(g d_small), a scale without a density in it: beds of
+// light (ratio 0.25) and heavy (ratio 3) small spheres stop at the same threshold and reach it
+// within one check interval (200 steps, about 0.6 ms here, in which the speed falls by far less
+// than half: measured ratios printed). The old threshold, a kinetic energy per particle against
+// m_small g d_small, was 12x stricter at ratio 0.25 than at 3.
+TEST(Scene, LightAndHeavySmallSpheresSettleToTheSameSpeedCriterion) {
+  SettleReport light, heavy;
+  const Simulation a = build_scene(test_scenes::small_drum(0.25), &light);
+  const Simulation b = build_scene(test_scenes::small_drum(3.0), &heavy);
+  std::printf("ratio 0.25: %.3f s, rms speed %.3g m/s; ratio 3: %.3f s, rms speed %.3g m/s; threshold %.3g m/s\n",
+              light.time, light.rms_speed, heavy.time, heavy.rms_speed, light.speed_threshold);
+  EXPECT_EQ(light.speed_threshold, heavy.speed_threshold);
+  for (const SettleReport* r : {&light, &heavy}) {
+    EXPECT_LT(r->rms_speed, r->speed_threshold);
+    EXPECT_GT(r->rms_speed, 0.5 * r->speed_threshold) << "stopped more than one check interval late";
+  }
+  EXPECT_EQ(light.rms_speed, rms_speed(a.state()));
+  EXPECT_EQ(heavy.rms_speed, rms_speed(b.state()));
 }

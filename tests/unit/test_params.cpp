@@ -21,7 +21,9 @@ TEST(Params, CanonicalTextRoundTripsBitForBit) {
   SimulationParams a;
   a.drum.omega = 0.1 + 0.2;  // not exactly representable in few digits
   a.scene.species[kSmall].density = 1300.0 / 3.0;
-  a.numerics.integrator = Integrator::symplectic_euler;
+  a.numerics.integrator = Integrator::predictor_verlet;
+  a.contact.wall_friction = WallFriction::viscous;
+  a.contact.rotation = false;
   a.contact.clip_attraction = true;
   a.scene.seed = 18446744073709551615ULL;
   a.observe.segregation.rings = 7;
@@ -41,4 +43,20 @@ TEST(Params, ParameterTextWithAnUnknownOrMissingKeyIsRefused) {
   std::string bad = text;
   bad.replace(text.find("= ", line) + 2, 3, "abc");
   EXPECT_THROW(params_from_canonical_text(bad), std::invalid_argument);
+}
+
+// Symplectic Euler was velocity Verlet's trajectory under another name (docs/physics.md): a
+// parameter text that still names it is refused with the reason and the allowed names.
+TEST(Params, RetiredSymplecticEulerIsRefusedNamingTheAllowedIntegrators) {
+  try {
+    integrator_from_name("symplectic_euler");
+    FAIL() << "symplectic_euler was accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("numerics.integrator = \"symplectic_euler\": retired"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("leapfrog identity"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("allowed values are \"velocity_verlet\", \"predictor_verlet\""), std::string::npos) << msg;
+  }
+  EXPECT_THROW(wall_friction_from_name("sticky"), std::invalid_argument);
+  EXPECT_EQ(wall_friction_from_name(wall_friction_name(WallFriction::viscous)), WallFriction::viscous);
 }

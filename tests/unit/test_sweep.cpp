@@ -115,7 +115,7 @@ TEST_F(SweepFile, TinyExampleIsThreeRatiosInATinyDrum) {
     EXPECT_EQ(r.params.drum.radius, 0.010);
     EXPECT_EQ(r.params.drum.length, 0.020);
     EXPECT_EQ(r.params.scene.n_total, 0);
-    EXPECT_EQ(r.params.scene.settle_ke_fraction, 1e-3);
+    EXPECT_EQ(r.params.scene.settle_speed_fraction, 0.03);
     EXPECT_EQ(r.params.observe.sample_interval, 0.005);
   }
 }
@@ -278,8 +278,8 @@ replicas = 2
           EXPECT_EQ(r.params.drum.omega, omega);
           EXPECT_EQ(r.params.numerics.stiffness_scale, scale);
           ASSERT_EQ(r.axes.size(), 2u);
-          EXPECT_EQ(r.axes[0], std::make_pair(std::string("drum.omega"), omega));
-          EXPECT_EQ(r.axes[1], std::make_pair(std::string("numerics.stiffness_scale"), scale));
+          EXPECT_EQ(r.axes[0], std::make_pair(std::string("drum.omega"), AxisValue(omega)));
+          EXPECT_EQ(r.axes[1], std::make_pair(std::string("numerics.stiffness_scale"), AxisValue(scale)));
         }
 }
 
@@ -300,6 +300,37 @@ analysis.rings = { start = 4, stop = 8, step = 2 }
   // An axis value equal to the default gives the default's run.
   const Sweep d = load("[sweep]\ndensity_ratio = [1]\naxes = { \"numerics.stiffness_scale\" = [1.0] }\n");
   EXPECT_EQ(d.runs[0].key, params_hash(paper(1.0)));
+}
+
+// Names and flags are axes too (one knob at a time of an accuracy chart, examples/accuracy/):
+// values sorted (names alphabetically, false before true), each run as if the value were set
+// in the file.
+TEST_F(SweepFile, IntegratorAndBooleanAxesExpandInCanonicalOrder) {
+  const Sweep s = load(R"(
+[sweep]
+density_ratio = [1]
+[sweep.axes]
+"numerics.integrator" = ["velocity_verlet", "predictor_verlet"]
+"contact.rotation" = [true, false]
+contact.wall_friction = ["viscous", "spring"]
+)");
+  ASSERT_EQ(s.runs.size(), 8u);
+  std::size_t i = 0;
+  for (bool rotation : {false, true})
+    for (const char* wall : {"spring", "viscous"})
+      for (const char* integrator : {"predictor_verlet", "velocity_verlet"}) {
+        const RunSpec& r = s.runs[i++];
+        ASSERT_EQ(r.axes.size(), 3u);
+        EXPECT_EQ(r.axes[0], std::make_pair(std::string("contact.rotation"), AxisValue(rotation)));
+        EXPECT_EQ(r.axes[1], std::make_pair(std::string("contact.wall_friction"), AxisValue(std::string(wall))));
+        EXPECT_EQ(r.axes[2], std::make_pair(std::string("numerics.integrator"), AxisValue(std::string(integrator))));
+        EXPECT_EQ(r.params.contact.rotation, rotation);
+        EXPECT_EQ(r.params.numerics.integrator, integrator_from_name(integrator));
+        const std::string fixed = std::string("[contact]\nrotation = ") + (rotation ? "true" : "false") +
+                                  "\nwall_friction = \"" + wall + "\"\n[numerics]\nintegrator = \"" + integrator +
+                                  "\"\n[sweep]\ndensity_ratio = [1]\n";
+        EXPECT_EQ(r.key, load(fixed).runs[0].key);
+      }
 }
 
 // Every parameter of the engine can be set from a sweep file, each key lands on its own field,
@@ -325,7 +356,7 @@ TEST_F(SweepFile, EveryEngineParameterIsReachable) {
       {"particles", "fill_fraction", "0.4", "scene.fill_fraction"},
       {"particles", "solid_fraction", "0.6", "scene.solid_fraction"},
       {"particles", "seed", "5", "scene.seed"},
-      {"particles", "settle_ke_fraction", "1e-3", "scene.settle_ke_fraction"},
+      {"particles", "settle_speed_fraction", "0.02", "scene.settle_speed_fraction"},
       {"particles", "settle_max_time", "4", "scene.settle_max_time"},
       {"contact", "k_n", "9000", "contact.k_n"},
       {"contact", "restitution_pp", "0.6", "contact.restitution_pp"},
@@ -335,10 +366,12 @@ TEST_F(SweepFile, EveryEngineParameterIsReachable) {
       {"contact", "k_s_ratio", "0.25", "contact.k_s_ratio"},
       {"contact", "gamma_s_ratio", "0.5", "contact.gamma_s_ratio"},
       {"contact", "clip_attraction", "true", "contact.clip_attraction"},
+      {"contact", "wall_friction", "\"viscous\"", "contact.wall_friction"},
+      {"contact", "rotation", "false", "contact.rotation"},
       {"numerics", "dt", "1e-6", "numerics.dt"},
       {"numerics", "steps_per_contact", "30", "numerics.steps_per_contact"},
       {"numerics", "stiffness_scale", "0.5", "numerics.stiffness_scale"},
-      {"numerics", "integrator", "\"symplectic_euler\"", "numerics.integrator"},
+      {"numerics", "integrator", "\"predictor_verlet\"", "numerics.integrator"},
       {"numerics", "skin", "0.0003", "numerics.skin"},
       {"numerics", "allow_unstable_dt", "true", "numerics.allow_unstable_dt"},
       {"numerics", "blowup_overlap_fraction", "0.3", "numerics.blowup_overlap_fraction"},
@@ -478,18 +511,39 @@ INSTANTIATE_TEST_SUITE_P(Corpus, BadSweep, ::testing::Values(
   BadCase{"zero_replicas", "[sweep]\ndensity_ratio = [1]\nreplicas = 0\n",
           {":3:12: sweep.replicas = 0: out of range; allowed: an integer in [1, 10000]"}},
   BadCase{"bad_integrator", "[numerics]\nintegrator = \"rk4\"\n[sweep]\ndensity_ratio = [1]\n",
-          {":2:14: numerics.integrator = \"rk4\": unknown integrator; allowed: \"velocity_verlet\" or \"symplectic_euler\""}},
+          {":2:14: numerics.integrator = \"rk4\": unknown integrator; allowed: \"velocity_verlet\" or \"predictor_verlet\""}},
+  BadCase{"retired_integrator", "[numerics]\nintegrator = \"symplectic_euler\"\n[sweep]\ndensity_ratio = [1]\n",
+          {":2:14: numerics.integrator = \"symplectic_euler\": retired: it produced velocity Verlet's trajectory under "
+           "another name (the leapfrog identity, docs/physics.md); allowed: \"velocity_verlet\" or \"predictor_verlet\""}},
+  BadCase{"bad_wall_friction", "[contact]\nwall_friction = \"sticky\"\n[sweep]\ndensity_ratio = [1]\n",
+          {":2:17: contact.wall_friction = \"sticky\": unknown wall friction law; allowed: \"spring\" or \"viscous\""}},
+  BadCase{"rotation_not_a_boolean", "[contact]\nrotation = 0\n[sweep]\ndensity_ratio = [1]\n",
+          {":2:12: contact.rotation = 0: wrong type (an integer); allowed: true or false"}},
   BadCase{"unstable_time_step", "[numerics]\ndt = 1e-3\n[sweep]\ndensity_ratio = [1]\n",
           {":2:6: numerics.dt = 0.001 s violates the", "allowed: dt < ", "numerics.allow_unstable_dt = true"}},
   BadCase{"axis_over_unknown_key", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"numerics.stiffnes_scale\" = [0.5, 1]\n",
           {":4:1: unknown axis sweep.axes.\"numerics.stiffnes_scale\"; did you mean \"numerics.stiffness_scale\"?",
-           "allowed: a numeric parameter"}},
+           "allowed: a parameter of a run"}},
   BadCase{"axis_over_density", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"particles.large_density\" = [1000, 2000]\n",
           {":4:1: axis sweep.axes.\"particles.large_density\": densities are swept by sweep.density_ratio"}},
   BadCase{"axis_over_seed", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"scene.seed\" = [1, 2]\n",
           {":4:1: axis sweep.axes.\"scene.seed\": seeds are swept by sweep.replicas"}},
-  BadCase{"axis_over_a_flag", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"numerics.integrator\" = [1, 2]\n",
-          {":4:1: axis sweep.axes.\"numerics.integrator\": numerics.integrator is not numeric"}},
+  BadCase{"axis_of_names_given_numbers", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"numerics.integrator\" = [1, 2]\n",
+          {":4:26: sweep.axes.\"numerics.integrator\"[0] = 1: wrong type (an integer); allowed: a list of names, each "
+           "\"velocity_verlet\" or \"predictor_verlet\""}},
+  BadCase{"axis_of_an_unknown_integrator", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"numerics.integrator\" = [\"velocity_verlet\", \"rk4\"]\n",
+          {":4:45: sweep.axes.\"numerics.integrator\"[1] = \"rk4\": unknown integrator; allowed: a list of names"}},
+  BadCase{"axis_of_a_retired_integrator", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"numerics.integrator\" = [\"symplectic_euler\"]\n",
+          {":4:26: sweep.axes.\"numerics.integrator\"[0] = \"symplectic_euler\": retired"}},
+  BadCase{"axis_of_flags_given_a_number", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"contact.rotation\" = [true, 0]\n",
+          {":4:29: sweep.axes.\"contact.rotation\"[1] = 0: wrong type (an integer); allowed: a list of booleans, e.g. [false, true]"}},
+  BadCase{"axis_of_flags_twice_the_same", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"contact.clip_attraction\" = [true, true]\n",
+          {":4:36: sweep.axes.\"contact.clip_attraction\": the value true appears twice; allowed: each value once"}},
+  BadCase{"axis_of_flags_as_a_range", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"contact.rotation\" = { start = 0, stop = 1, step = 1 }\n",
+          {":4:22: sweep.axes.\"contact.rotation\" = { start = 0, stop = 1, step = 1 }: a range takes numbers; allowed: "
+           "a list of booleans"}},
+  BadCase{"axis_over_the_stability_guard", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"numerics.allow_unstable_dt\" = [false, true]\n",
+          {":4:1: axis sweep.axes.\"numerics.allow_unstable_dt\": the stability guard is not a model knob"}},
   BadCase{"axis_over_a_setting", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"run.duration\" = [1, 2]\n",
           {":4:1: axis sweep.axes.\"run.duration\": run.duration is a setting shared by every run"}},
   BadCase{"axis_and_fixed_value", "[numerics]\nstiffness_scale = 0.5\n[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"numerics.stiffness_scale\" = [0.5, 1]\n",

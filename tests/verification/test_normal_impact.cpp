@@ -100,8 +100,7 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(PairCase{"SmallSmall", kSmall, kSmall, 1300.0, Integrator::velocity_verlet},
                       PairCase{"SmallLarge", kSmall, kLarge, 1300.0, Integrator::velocity_verlet},
                       PairCase{"LargeLarge", kLarge, kLarge, 1300.0, Integrator::velocity_verlet},
-                      PairCase{"LightSmallLarge", kSmall, kLarge, 325.0, Integrator::velocity_verlet},
-                      PairCase{"SmallLargeSymplecticEuler", kSmall, kLarge, 1300.0, Integrator::symplectic_euler}),
+                      PairCase{"LightSmallLarge", kSmall, kLarge, 325.0, Integrator::velocity_verlet}),
     [](const auto& info) { return std::string(info.param.name); });
 
 // Momentum balance of the unequal pair: the centre of mass stays at rest through the contact.

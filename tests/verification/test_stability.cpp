@@ -22,10 +22,14 @@ namespace {
 // contact (m_eff = m, e = 0.76, zeta = 0.087) about its equilibrium overlap m g / k_n. It starts
 // 1e-6 of that overlap too deep, so the contact stays closed while a deviation grows 1e6-fold.
 // allow_unstable_dt is needed on both sides of the wall limit: the constructor also checks the
-// large-large pair, whose omega0 is sqrt(2) higher, although no pair can form here.
+// large-large pair, whose omega0 is sqrt(2) higher, although no pair can form here. The limit is
+// the integrator's: omega0 dt < 2 (sqrt(1 + kappa^2 zeta^2) - kappa zeta), kappa = 1 for velocity
+// Verlet, 2 for predictor Verlet (docs/physics.md).
 class DampedWallContact : public ::testing::TestWithParam<Integrator> {
  protected:
   static constexpr double kPerturbation = 1e-6;
+  static double kappa() { return GetParam() == Integrator::predictor_verlet ? 2.0 : 1.0; }
+  static double limit() { return explicit_stability_limit(damping_ratio(SimulationParams{}.contact.restitution_pw), kappa()); }
   // Deviation of the overlap from equilibrium, relative to the initial one, after each step.
   std::vector<double> deviations(double fraction_of_limit, int steps) {
     SimulationParams p;
@@ -34,7 +38,7 @@ class DampedWallContact : public ::testing::TestWithParam<Integrator> {
     p.numerics.allow_unstable_dt = true;
     const double m = sphere_mass(p, kLarge), r = sphere_radius(p, kLarge);
     const double omega0 = std::sqrt(p.contact.k_n / m);
-    p.numerics.dt = fraction_of_limit * verlet_stability_limit(damping_ratio(p.contact.restitution_pw)) / omega0;
+    p.numerics.dt = fraction_of_limit * limit() / omega0;
     const double rest_overlap = m * p.drum.gravity / p.contact.k_n;
     const double drum_radius = p.drum.radius;
     Simulation sim(make_state(p, {{kLarge, Vec3(0, -(drum_radius - r + rest_overlap * (1 + kPerturbation)), 0)}}));
@@ -48,24 +52,30 @@ class DampedWallContact : public ::testing::TestWithParam<Integrator> {
   }
 };
 
-// 2 % above the limit the step map has an eigenvalue of -1.307: a period-2 oscillation growing
-// 4.4e4-fold in 40 steps. 1e3 leaves room for the start-up transient.
-TEST_P(DampedWallContact, GrowsExponentiallyTwoPercentAboveTheVerletLimit) {
-  ASSERT_NEAR(verlet_growth_factor(1.02 * verlet_stability_limit(damping_ratio(0.76)), damping_ratio(0.76)), 1.307,
-              1e-3);  // the prediction the threshold below rests on
-  const std::vector<double> dev = deviations(1.02, 40);
-  EXPECT_GT(std::max(dev[38], dev[39]), 1e3);
+// 2 % above the limit the step map has an eigenvalue of -1.307 (velocity Verlet) or -1.154
+// (predictor Verlet): a period-2 oscillation. Run until it should have grown 1e5-fold; 1e3
+// leaves room for the start-up transient.
+TEST_P(DampedWallContact, GrowsExponentiallyTwoPercentAboveTheLimit) {
+  const double zeta = damping_ratio(0.76);
+  const double rho = growth_factor(GetParam(), 1.02 * limit(), zeta);
+  ASSERT_NEAR(rho, GetParam() == Integrator::predictor_verlet ? 1.154 : 1.307, 1e-3);  // what the threshold rests on
+  ASSERT_LT(growth_factor(GetParam(), 0.999 * limit(), zeta), 1.0) << "the limit is where the growth starts";
+  const int steps = static_cast<int>(std::ceil(5.0 * std::log(10.0) / std::log(rho)));
+  const std::vector<double> dev = deviations(1.02, steps);
+  EXPECT_GT(std::max(dev[steps - 2], dev[steps - 1]), 1e3);
 }
 
-// 2 % below, the eigenvalues have modulus 0.83: the deviation decays to the round-off floor of
-// the position (1e-3 of the initial 2e-14 m) and never exceeds its initial size after step 100.
-TEST_P(DampedWallContact, StaysBoundedTwoPercentBelowTheVerletLimit) {
+// 2 % below, the eigenvalues have modulus 0.83 (0.84): the deviation decays to the round-off
+// floor of the position (1e-3 of the initial 2e-14 m) and never exceeds its initial size after
+// step 100.
+TEST_P(DampedWallContact, StaysBoundedTwoPercentBelowTheLimit) {
+  ASSERT_LT(growth_factor(GetParam(), 0.98 * limit(), damping_ratio(0.76)), 0.85);
   const std::vector<double> dev = deviations(0.98, 2000);
   EXPECT_LT(*std::max_element(dev.begin() + 100, dev.end()), 1.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Integrators, DampedWallContact,
-                         ::testing::Values(Integrator::velocity_verlet, Integrator::symplectic_euler),
+                         ::testing::Values(Integrator::velocity_verlet, Integrator::predictor_verlet),
                          [](const auto& info) { return std::string(integrator_name(info.param)); });
 
 // Two large spheres far apart; gamma_s_ratio 0.5 keeps the viscous limit satisfied at this dt, so

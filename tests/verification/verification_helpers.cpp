@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
+
 #include "contact_law.h"
 
 namespace segwave::verification {
@@ -67,6 +69,20 @@ double verlet_growth_factor(double omega0_dt, double zeta) {
   return std::max(std::abs(0.5 * (trace + root)), std::abs(0.5 * (trace - root)));
 }
 
+double growth_factor(Integrator integrator, double omega0_dt, double zeta) {
+  if (integrator == Integrator::velocity_verlet) return verlet_growth_factor(omega0_dt, zeta);
+  // (X, V, B) = (x, dt v, dt^2 a): X' = X + V + B/2; V* = V + B; B' = -w^2 X' - 2 zeta w V*;
+  // V' = V + (B + B') / 2.
+  const double w = omega0_dt;
+  Eigen::Matrix3d m;
+  const Eigen::RowVector3d x_next(1.0, 1.0, 0.5), v_star(0.0, 1.0, 1.0);
+  const Eigen::RowVector3d b_next = -w * w * x_next - 2.0 * zeta * w * v_star;
+  m.row(0) = x_next;
+  m.row(1) = Eigen::RowVector3d(0.0, 1.0, 0.5) + 0.5 * b_next;
+  m.row(2) = b_next;
+  return m.eigenvalues().cwiseAbs().maxCoeff();
+}
+
 double total_energy(const Simulation& sim) {
   const SimulationState& s = sim.state();
   const DerivedConstants& c = sim.constants();
@@ -78,7 +94,7 @@ double total_energy(const Simulation& sim) {
     const int sp = s.species[i];
     const Vec3& x = s.position[i];
     const double r = s.radius[i];
-    energy += 0.5 * c.mass[sp] * s.velocity[i].squaredNorm() + 0.5 / c.inv_inertia[sp] * s.omega[i].squaredNorm() +
+    energy += 0.5 * c.mass[sp] * s.velocity[i].squaredNorm() + (c.rotation ? 0.5 / c.inv_inertia[sp] * s.omega[i].squaredNorm() : 0.0) +
               c.mass[sp] * g * x.y();
     energy += elastic(r - (drum_radius - std::hypot(x.x(), x.y()))) + elastic(r - (x.z() + half_length)) +
               elastic(r - (half_length - x.z()));

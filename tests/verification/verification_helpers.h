@@ -47,6 +47,9 @@ double unclipped_absolute_normal_impulse(double restitution);
 // Spectral radius of one velocity-Verlet step (force at the half-step velocity) of the damped
 // oscillator x'' + 2 zeta omega0 x' + omega0^2 x = 0, as a function of w = omega0 dt.
 double verlet_growth_factor(double omega0_dt, double zeta);
+// The same for either integrator: predictor Verlet's step (force at v* = v_n + dt a_n) is a
+// map of (x, dt v, dt^2 a), whose eigenvalues are found numerically.
+double growth_factor(Integrator integrator, double omega0_dt, double zeta);
 
 // Total energy [J]: translational and rotational kinetic, gravitational m g y, and the elastic
 // energy k_n delta^2 / 2 of every particle-particle and particle-wall overlap (brute force, so
