@@ -7,6 +7,8 @@ add_executable(segwave_verification_tests
   test_stability.cpp
   test_blowup_guards.cpp
   test_wall_history.cpp
+  test_predictor.cpp
+  test_model_terms.cpp
 )
 target_link_libraries(segwave_verification_tests PRIVATE segwave_engine GTest::gtest_main)
 gtest_discover_tests(segwave_verification_tests DISCOVERY_TIMEOUT 60)
