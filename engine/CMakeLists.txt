@@ -11,6 +11,7 @@ add_library(segwave_engine
   lammps_data.cpp
   observables.cpp
   observations.cpp
+  stability_probe.cpp
   version.cpp
 )
 target_include_directories(segwave_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${SEGWAVE_GENERATED})

@@ -112,6 +112,8 @@ DerivedConstants derive_constants(const SimulationParams& p, const bool present[
   c.integrator = p.numerics.integrator;
   c.wall_friction = p.contact.wall_friction;
   c.rotation = p.contact.rotation;
+  c.mu_pp = p.contact.mu_pp;
+  c.mu_pw = p.contact.mu_pw;
   c.tangential_mass_factor = c.rotation ? 2.0 / 7.0 : 1.0;
   c.damping_weight = c.integrator == Integrator::predictor_verlet ? 2.0 : 1.0;
   c.k_n = p.contact.k_n * p.numerics.stiffness_scale;
@@ -160,6 +162,7 @@ std::vector<StabilityLimit> stability_limits(const DerivedConstants& c) {
   // The worst case of each limit over the pair kinds / species present. kappa weighs the
   // dissipative forces (docs/physics.md, "Where methods fail"): one damped contact is stable
   // for (omega0 dt)^2 / 4 + kappa zeta omega0 dt < 1, a viscous slip for lambda dt < 2 / kappa.
+  // A tangential limit does not apply where mu = 0 (no tangential force): value 0, max_dt inf.
   const double kappa = c.damping_weight;
   const double viscous_limit = 2.0 / kappa;
   const double f = c.tangential_mass_factor;
@@ -168,11 +171,12 @@ std::vector<StabilityLimit> stability_limits(const DerivedConstants& c) {
   StabilityLimit normal{"normal contact (omega0 dt < 2 (sqrt(1 + " + (kappa == 1.0 ? std::string("") : "4 ") +
                             "zeta^2) - " + kappa_text + "zeta))",
                         "", 0, 1, 0};
-  StabilityLimit spring{"wall tangential spring (sqrt(k_s / (" + mass + ")) dt < 2)", "", 0, 2, 0};
+  const double none = std::numeric_limits<double>::infinity();  // max_dt of a limit that does not apply
+  StabilityLimit spring{"wall tangential spring (sqrt(k_s / (" + mass + ")) dt < 2)", "", 0, 2, none};
   StabilityLimit wall_viscous{"viscous wall tangential (gamma_s dt / (" + mass + ") < " + fmt(viscous_limit) + ")",
-                              "", 0, viscous_limit, 0};
+                              "", 0, viscous_limit, none};
   StabilityLimit viscous{"viscous tangential (gamma_s dt / (" + mass + "_eff) < " + fmt(viscous_limit) + ")", "", 0,
-                         viscous_limit, 0};
+                         viscous_limit, none};
   const auto max_dt_of_rate = [&](double rate) {
     return rate > 0 ? viscous_limit / rate : std::numeric_limits<double>::infinity();
   };
@@ -190,9 +194,9 @@ std::vector<StabilityLimit> stability_limits(const DerivedConstants& c) {
   for (int a = 0; a < kNumSpecies; ++a) {
     if (!c.species_present[a]) continue;
     consider_normal(std::string(kSpeciesName[a]) + "-wall", c.mass[a], c.gamma_n_pw[a]);
-    const double w = std::sqrt(c.k_s / (f * c.mass[a]));
+    const double w = c.mu_pw > 0 ? std::sqrt(c.k_s / (f * c.mass[a])) : 0.0;
     if (w * c.dt > spring.value) spring = {spring.name, kSpeciesName[a], w * c.dt, 2.0, 2.0 / w};
-    const double wall_rate = c.gamma_s_pw[a] / (f * c.mass[a]);
+    const double wall_rate = c.mu_pw > 0 ? c.gamma_s_pw[a] / (f * c.mass[a]) : 0.0;
     if (wall_rate * c.dt >= wall_viscous.value)
       wall_viscous = {wall_viscous.name, kSpeciesName[a], wall_rate * c.dt, viscous_limit, max_dt_of_rate(wall_rate)};
     for (int b = a; b < kNumSpecies; ++b) {
@@ -200,7 +204,7 @@ std::vector<StabilityLimit> stability_limits(const DerivedConstants& c) {
       const int k = a + b;
       const double m_eff = effective_mass(c.mass[a], c.mass[b]);
       consider_normal(kPairName[k], m_eff, c.gamma_n_pp[k]);
-      const double rate = c.gamma_s_pp[k] / (f * m_eff);
+      const double rate = c.mu_pp > 0 ? c.gamma_s_pp[k] / (f * m_eff) : 0.0;
       if (rate * c.dt >= viscous.value)
         viscous = {viscous.name, kPairName[k], rate * c.dt, viscous_limit, max_dt_of_rate(rate)};
     }

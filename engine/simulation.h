@@ -41,6 +41,7 @@ struct DerivedConstants {
   Integrator integrator = Integrator::velocity_verlet;
   WallFriction wall_friction = WallFriction::spring;
   bool rotation = true;
+  double mu_pp = 0, mu_pw = 0;  // Coulomb coefficients (0: no tangential force at all)
   // A contact's tangential (rolling) mass over m_eff: 2/7 with rotation (1/m_t = 1/m_eff +
   // r_i^2/I_i + r_j^2/I_j), 1 without.
   double tangential_mass_factor = 2.0 / 7.0;

@@ -3,6 +3,7 @@ add_library(segwave_study
   cli_util.cpp
   cmd_drum.cpp
   cmd_bench.cpp
+  cmd_stability.cpp
   cmd_worker.cpp
   worker.cpp
   progress.cpp

@@ -5,8 +5,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -23,6 +26,14 @@ namespace po = boost::program_options;
 namespace segwave {
 
 namespace {
+
+// This process's resident memory now [bytes]: VmRSS of /proc/self/status (0 where unreadable).
+int64_t resident_bytes() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmRSS:", 0) == 0) return 1024 * std::stoll(line.substr(6));
+  return 0;
+}
 
 // "--alternate 1,2" or "1 2": two or more distinct thread counts, each >= 1.
 std::vector<int> parse_thread_list(const std::string& text) {
@@ -125,7 +136,8 @@ void run_block(Simulation& sim, const BlockKind& kind, int64_t steps) {
 // of any one count (the engine's bits do not depend on the thread count, not even when it
 // changes between calls), so its state_hash equals that of a plain run.
 int report_alternating(Simulation& sim, const std::vector<int>& counts, const std::vector<BlockKind>& kinds,
-                       int64_t steps, int64_t block, int64_t warmup, double setup_s, const std::string& format) {
+                       int64_t steps, int64_t block, int64_t warmup, double setup_s, const std::string& format,
+                       int64_t rss_before) {
   const std::size_t nk = kinds.size(), nc = counts.size();
   const int64_t rounds = steps / (block * static_cast<int64_t>(nk));
   const int64_t builds0 = sim.state().neighbor_builds;
@@ -161,6 +173,7 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, const st
                      static_cast<double>(steps) / n;
   const int64_t rebuilds = s.neighbor_builds - builds0;
   const std::string hash = hex64(state_hash(s));
+  const double bytes_per_particle = static_cast<double>(resident_bytes() - rss_before) / n;
   double total = 0.0;
   for (double x : seconds) total += x;
   const auto pss = [&](std::size_t c) { return count_speed(c, seconds, per_kind); };
@@ -193,10 +206,10 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, const st
       std::printf("%s}", first ? "" : "]");
     }
     std::printf("], \"contacts_per_particle\": %.4f, \"neighbor_rebuilds\": %lld, \"dt\": %.9g, \"warmup_steps\": %lld, "
-                "\"setup_seconds\": %.3f, \"state_hash\": \"%s\", \"version\": \"%s\", \"git_commit\": \"%s\", "
-                "\"simd\": \"%s\"}\n",
+                "\"setup_seconds\": %.3f, \"bytes_per_particle\": %.1f, \"state_hash\": \"%s\", \"version\": \"%s\", "
+                "\"git_commit\": \"%s\", \"simd\": \"%s\"}\n",
                 cpp, static_cast<long long>(rebuilds), sim.constants().dt, static_cast<long long>(warmup), setup_s,
-                hash.c_str(), engine_version(), engine_git_commit(), sim.simd_kernel());
+                bytes_per_particle, hash.c_str(), engine_version(), engine_git_commit(), sim.simd_kernel());
   } else {
     std::printf("particles            %zu (pair kernel %s)\n", s.size(), sim.simd_kernel());
     std::printf("dt                   %.4g s\n", sim.constants().dt);
@@ -214,7 +227,136 @@ int report_alternating(Simulation& sim, const std::vector<int>& counts, const st
     }
     std::printf("contacts / particle  %.3f\n", cpp);
     std::printf("neighbour rebuilds   %lld\n", static_cast<long long>(rebuilds));
+    std::printf("memory / particle    %.0f bytes (resident growth since start-up)\n", bytes_per_particle);
     std::printf("state_hash           %s\n", hash.c_str());
+  }
+  return 0;
+}
+
+// The bed of `s` (a drum of length L, caps at -L/2 and L/2) repeated along the axis into a drum
+// of length factor * L: copy k shifted by k L, a particle kept where it lies wholly inside the
+// new drum (so a factor below 1 cuts a slice off the low end). The copies meet where the caps
+// were: particles that touched a cap now touch the next copy's, with overlaps no larger than
+// the caps' (m g / k_n scale), so the long drum needs no settling of its own. Particle ids are
+// renumbered in the new order; velocities and spins are copied.
+SimulationState tile_bed(const SimulationState& s, double factor) {
+  const double length = s.params.drum.length, new_length = factor * length;
+  SimulationState out;
+  out.params = s.params;
+  out.params.drum.length = new_length;
+  const int copies = static_cast<int>(std::ceil(factor));
+  for (int k = 0; k < copies; ++k)
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      // Distance from the low cap along the axis, in the bed and in the long drum.
+      const double u = s.position[i].z() + 0.5 * length, at = u + k * length;
+      const double r = s.radius[i];
+      if (at + r > new_length + 1e-6 * r) continue;  // cut by the new high cap (the last, partial copy)
+      Vec3 x = s.position[i];
+      x.z() = at - 0.5 * new_length;
+      out.id.push_back(static_cast<int32_t>(out.id.size()));
+      out.species.push_back(s.species[i]);
+      out.radius.push_back(r);
+      out.position.push_back(x);
+      out.velocity.push_back(s.velocity[i]);
+      out.omega.push_back(s.omega[i]);
+    }
+  for (auto& w : out.wall_spring) w.assign(out.size(), Vec3::Zero());
+  return out;
+}
+
+// `--variant "key=value,key=value"`: the parameters with these canonical keys (engine/params.cpp)
+// set, checked as any parameter text is.
+SimulationParams with_overrides(const SimulationParams& p, const std::string& text) {
+  std::map<std::string, std::string> kv;
+  std::istringstream canon(canonical_text(p));
+  for (std::string line; std::getline(canon, line);) {
+    const std::size_t eq = line.find(" = ");
+    kv[line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  std::istringstream items(text);
+  std::string item;
+  int n = 0;
+  while (std::getline(items, item, ',')) {
+    const std::size_t eq = item.find('=');
+    const auto trim = [](std::string v) {
+      v.erase(0, v.find_first_not_of(' '));
+      v.erase(v.find_last_not_of(' ') + 1);
+      return v;
+    };
+    const std::string key = trim(item.substr(0, eq)), value = eq == std::string::npos ? "" : trim(item.substr(eq + 1));
+    if (eq == std::string::npos || key.empty() || value.empty())
+      throw UsageError("--variant = \"" + text + "\": \"" + item + "\" is not key=value; allowed: canonical "
+                       "parameter keys of engine/params.cpp, e.g. \"numerics.integrator=predictor_verlet\"");
+    if (!kv.count(key))
+      throw UsageError("--variant = \"" + text + "\": unknown parameter \"" + key +
+                       "\"; allowed: the canonical keys of engine/params.cpp (e.g. numerics.integrator, "
+                       "contact.wall_friction, contact.rotation, contact.clip_attraction, numerics.skin)");
+    kv[key] = value;
+    ++n;
+  }
+  if (n == 0) throw UsageError("--variant = \"" + text + "\": empty; allowed: key=value[,key=value...]");
+  std::string out;
+  for (const auto& [k, v] : kv) out += k + " = " + v + "\n";
+  try {
+    SimulationParams q = params_from_canonical_text(out);
+    q.numerics.threads = p.numerics.threads;
+    validate(q);
+    return q;
+  } catch (const std::invalid_argument& e) {
+    throw UsageError("--variant = \"" + text + "\": " + e.what());
+  }
+}
+
+// `--variant`: the plain run and one run per variant, each from the same warmed-up state, timed
+// in rounds of one block each (order reversed every other round, as --alternate does with
+// thread counts), so that a drifting host slows every variant alike. Each variant's speed is
+// its particles x steps over its own blocks' seconds; its cost is the base's speed over its own.
+int report_variants(std::vector<Simulation>& sims, const std::vector<std::string>& labels, int64_t steps,
+                    int64_t block, int64_t warmup, double setup_s, const std::string& format) {
+  const std::size_t nv = sims.size();
+  const int64_t rounds = steps / block;
+  std::vector<double> seconds(nv, 0.0);
+  std::vector<std::vector<double>> round_cost(nv);  // per round: base speed / variant speed
+  std::vector<int64_t> contacts0(nv);
+  for (std::size_t v = 0; v < nv; ++v) contacts0[v] = sims[v].last_stats().pair_contacts_total;
+  for (int64_t r = 0; r < rounds; ++r) {
+    std::vector<double> took(nv, 0.0);
+    for (std::size_t q = 0; q < nv; ++q) {
+      const std::size_t v = r % 2 == 0 ? q : nv - 1 - q;
+      const auto t0 = std::chrono::steady_clock::now();
+      sims[v].run(block);
+      took[v] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      seconds[v] += took[v];
+    }
+    for (std::size_t v = 0; v < nv; ++v) round_cost[v].push_back(took[v] / took[0]);
+  }
+  const double n = static_cast<double>(sims[0].state().size());
+  const auto pss = [&](std::size_t v) { return n * static_cast<double>(rounds * block) / seconds[v]; };
+  const auto cpp = [&](std::size_t v) {
+    return 2.0 * static_cast<double>(sims[v].last_stats().pair_contacts_total - contacts0[v]) /
+           static_cast<double>(rounds * block) / n;
+  };
+  if (format == "json") {
+    std::printf("{\"particles\": %zu, \"steps\": %lld, \"block_steps\": %lld, \"rounds\": %lld, \"warmup_steps\": %lld, "
+                "\"setup_seconds\": %.3f, \"simd\": \"%s\", \"variants\": [",
+                sims[0].state().size(), static_cast<long long>(rounds * block), static_cast<long long>(block),
+                static_cast<long long>(rounds), static_cast<long long>(warmup), setup_s, sims[0].simd_kernel());
+    for (std::size_t v = 0; v < nv; ++v)
+      std::printf("%s{\"variant\": \"%s\", \"seconds\": %.6f, \"particle_steps_per_s\": %.1f, \"cost\": %.4f, "
+                  "\"cost_round_median\": %.4f, \"contacts_per_particle\": %.4f, \"dt\": %.9g, \"state_hash\": \"%s\"}",
+                  v ? ", " : "", labels[v].c_str(), seconds[v], pss(v), pss(0) / pss(v), median_of(round_cost[v]), cpp(v),
+                  sims[v].constants().dt, hex64(state_hash(sims[v].state())).c_str());
+    std::printf("], \"version\": \"%s\", \"git_commit\": \"%s\"}\n", engine_version(), engine_git_commit());
+  } else {
+    std::printf("particles            %zu (pair kernel %s)\n", sims[0].state().size(), sims[0].simd_kernel());
+    std::printf("timed steps          %lld per variant in %lld rounds of %lld (after %lld warm-up steps; setup %.1f s)\n",
+                static_cast<long long>(rounds * block), static_cast<long long>(rounds), static_cast<long long>(block),
+                static_cast<long long>(warmup), setup_s);
+    std::printf("%-48s %8s %18s %7s %8s %10s  %s\n", "variant", "seconds", "particle-steps / s", "cost", "median", "contacts",
+                "state_hash");
+    for (std::size_t v = 0; v < nv; ++v)
+      std::printf("%-48s %8.3f %18.3g %6.3fx %7.3fx %10.3f  %s\n", labels[v].c_str(), seconds[v], pss(v), pss(0) / pss(v),
+                  median_of(round_cost[v]), cpp(v), hex64(state_hash(sims[v].state())).c_str());
   }
   return 0;
 }
@@ -228,6 +370,8 @@ int cmd_bench(const std::vector<std::string>& args) {
   int64_t block = 1000;
   bool per_cpu = false;
   std::string format = "table", initial, preset = "paper", alternate;
+  std::vector<std::string> variants;
+  double length_scale = 1.0;
   po::options_description desc("bench options");
   desc.add_options()
       ("ratio", po::value(&ratio)->default_value(ratio), "density ratio small / large (ignored with --initial)")
@@ -248,6 +392,12 @@ int cmd_bench(const std::vector<std::string>& args) {
        "speed is their mean")
       ("samples", po::value(&samples)->default_value(samples),
        "after the timed steps, time this many observation samples (record_sample) and their share of a sample interval")
+      ("variant", po::value(&variants)->composing(),
+       "also time this variant of the run side by side, in alternating blocks of --block steps: canonical "
+       "key=value pairs, comma-separated (e.g. numerics.integrator=predictor_verlet); repeatable")
+      ("length-scale", po::value(&length_scale)->default_value(length_scale),
+       "with --initial: repeat (or cut) the bed along the axis into a drum this many times as long "
+       "(cost growth at N = 1e3 ... 1e6 from the 13,300-sphere reference bed)")
       ("format", po::value(&format)->default_value(format), "table | json");
   po::variables_map vm;
   if (!parse_options("bench", args, desc, vm)) return 0;
@@ -273,17 +423,50 @@ int cmd_bench(const std::vector<std::string>& args) {
                        " and --block = " + std::to_string(block) + " it must be a multiple of " + std::to_string(round) +
                        " (whole rounds, the same steps for every block)");
     threads = counts.front();
+    if (!variants.empty()) throw UsageError("--alternate and --variant: give one of them");
+  } else if (!variants.empty()) {
+    if (block <= 0) throw UsageError("--block = " + std::to_string(block) + ": must be > 0");
+    if (steps % block != 0)
+      throw UsageError("--steps = " + std::to_string(steps) + ": with --variant it must be a multiple of --block = " +
+                       std::to_string(block) + " (whole rounds, the same steps for every variant)");
+    if (per_cpu) throw UsageError("--per-cpu: only with --alternate");
   } else if (!vm["block"].defaulted() || per_cpu) {
-    throw UsageError(std::string(per_cpu ? "--per-cpu" : "--block = " + std::to_string(block)) + ": only with --alternate");
+    throw UsageError(per_cpu ? std::string("--per-cpu: only with --alternate")
+                             : "--block = " + std::to_string(block) + ": only with --alternate or --variant");
   }
+
+  if (samples < 0) throw UsageError("--samples = " + std::to_string(samples) + ": must be >= 0");
+  if (samples > 0 && (!variants.empty() || !counts.empty()))
+    throw UsageError("--samples = " + std::to_string(samples) + ": only with a plain run (not with --alternate or --variant)");
+  if (!(length_scale > 0) || !std::isfinite(length_scale))
+    throw UsageError("--length-scale = " + format_double(length_scale) + ": must be > 0");
+  if (length_scale != 1.0 && initial.empty()) throw UsageError("--length-scale: only with --initial");
 
   SimulationParams p = preset_params(preset, ratio);
   p.numerics.dt = dt;
   p.numerics.threads = threads;
   p.drum.omega = omega;
   p.numerics.skin = skin;
+  for (const std::string& v : variants) with_overrides(p, v);  // refused before any work is done
+  const int64_t rss0 = resident_bytes();
   const auto t_setup = std::chrono::steady_clock::now();
-  Simulation sim = initial.empty() ? build_scene(p) : Simulation(read_lammps_data(initial, p));
+  Simulation sim = initial.empty() ? build_scene(p)
+                   : length_scale == 1.0 ? Simulation(read_lammps_data(initial, p))
+                                         : Simulation(tile_bed(read_lammps_data(initial, p), length_scale));
+  if (!variants.empty()) {
+    sim.run(warmup);
+    std::vector<Simulation> sims;
+    std::vector<std::string> labels = {"base"};
+    sims.push_back(std::move(sim));
+    for (const std::string& v : variants) {
+      SimulationState state = sims.front().state();
+      state.params = with_overrides(state.params, v);
+      sims.emplace_back(std::move(state));
+      labels.push_back(v);
+    }
+    const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_setup).count();
+    return report_variants(sims, labels, steps, block, warmup, setup_s, format);
+  }
   if (counts.empty()) {
     sim.run(warmup);
   } else {
@@ -297,7 +480,7 @@ int cmd_bench(const std::vector<std::string>& args) {
   const int64_t builds0 = sim.state().neighbor_builds;
   const StepTimings timings0 = sim.timings();
   const int64_t contacts0 = sim.last_stats().pair_contacts_total;
-  if (!counts.empty()) return report_alternating(sim, counts, kinds, steps, block, warmup, setup_s, format);
+  if (!counts.empty()) return report_alternating(sim, counts, kinds, steps, block, warmup, setup_s, format, rss0);
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(steps);
   const int64_t contact_sum = sim.last_stats().pair_contacts_total - contacts0;
@@ -310,6 +493,7 @@ int cmd_bench(const std::vector<std::string>& args) {
   const int64_t rebuilds = s.neighbor_builds - builds0;
   const int used_threads = threads > 0 ? threads : omp_get_max_threads();
   const std::string hash = hex64(state_hash(s));
+  const double bytes_per_particle = static_cast<double>(resident_bytes() - rss0) / n;
   const StepTimings& tm = sim.timings();
   const double per_step = 1e3 / static_cast<double>(steps);  // seconds -> ms per step
   const double ms_integrate = (tm.integrate - timings0.integrate) * per_step;
@@ -340,12 +524,12 @@ int cmd_bench(const std::vector<std::string>& args) {
     std::printf(
         "{\"particles\": %zu, \"steps\": %lld, \"threads\": %d, \"seconds\": %.6f, \"particle_steps_per_s\": %.1f, "
         "\"ms_per_step\": %.6f, \"contacts_per_particle\": %.4f, \"neighbor_rebuilds\": %lld, \"dt\": %.9g, "
-        "\"warmup_steps\": %lld, \"setup_seconds\": %.3f, \"state_hash\": \"%s\", \"version\": \"%s\", "
+        "\"warmup_steps\": %lld, \"setup_seconds\": %.3f, \"bytes_per_particle\": %.1f, \"state_hash\": \"%s\", \"version\": \"%s\", "
         "\"git_commit\": \"%s\", \"simd\": \"%s\", \"ms_per_step_parts\": {\"integrate\": %.4f, \"pairs\": %.4f, \"gather\": %.4f, "
         "\"rebuild\": %.4f}, \"samples\": %lld, \"sample_ms\": %.4f, \"floor_index_ms\": %.4f, "
         "\"steps_per_sample\": %lld, \"sample_share\": %.6g, \"floor_index_share\": %.6g}\n",
         s.size(), static_cast<long long>(steps), used_threads, seconds, pss, 1e3 * seconds / steps, cpp,
-        static_cast<long long>(rebuilds), sim.constants().dt, static_cast<long long>(warmup), setup_s, hash.c_str(),
+        static_cast<long long>(rebuilds), sim.constants().dt, static_cast<long long>(warmup), setup_s, bytes_per_particle, hash.c_str(),
         engine_version(), engine_git_commit(), sim.simd_kernel(), ms_integrate, ms_pairs, ms_gather, ms_rebuild,
         static_cast<long long>(samples), sample_ms, floor_index_ms, static_cast<long long>(steps_per_sample),
         sample_ms / interval_ms, floor_index_ms / interval_ms);
@@ -361,6 +545,7 @@ int cmd_bench(const std::vector<std::string>& args) {
     std::printf("contacts / particle  %.3f\n", cpp);
     std::printf("neighbour rebuilds   %lld\n", static_cast<long long>(rebuilds));
     std::printf("list slots/particle  %.3f\n", static_cast<double>(sim.neighbors().slots()) / n);
+    std::printf("memory / particle    %.0f bytes (resident growth since start-up)\n", bytes_per_particle);
     std::printf("ms / step by part    integrate %.3f, pairs %.3f, gather+walls %.3f, rebuild %.3f\n", ms_integrate,
                 ms_pairs, ms_gather, ms_rebuild);
     std::printf("state_hash           %s\n", hash.c_str());

@@ -24,5 +24,6 @@ int cmd_observe(const std::vector<std::string>& args);
 int cmd_plan(const std::vector<std::string>& args);
 int cmd_export(const std::vector<std::string>& args);
 int cmd_import(const std::vector<std::string>& args);
+int cmd_stability(const std::vector<std::string>& args);
 
 }  // namespace segwave

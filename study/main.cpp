@@ -23,6 +23,7 @@ const char* kUsage =
     "commands:\n"
     "  drum     run one drum simulation with live progress and observables\n"
     "  bench    time the paper scene and print particle-steps per second\n"
+    "  stability  bisect the steps per contact at which a drum blows up, per integrator (the stability map)\n"
     "  run      run a sweep (study run SWEEP [--jobs N] [--threads T] [--executor local|slurm]); the same\n"
     "           command resumes it\n"
     "  plan     what a sweep costs: per run dt, steps, particle-steps, estimated wall time; core-hours\n"
@@ -61,6 +62,7 @@ int main(int argc, char** argv) {
     }
     if (cmd == "drum") return segwave::cmd_drum(args);
     if (cmd == "bench") return segwave::cmd_bench(args);
+    if (cmd == "stability") return segwave::cmd_stability(args);
     if (cmd == "worker") return segwave::cmd_worker(args);
     if (cmd == "run") return segwave::cmd_run(args);
     if (cmd == "status") return segwave::cmd_status(args);

@@ -7,6 +7,7 @@ add_executable(segwave_e2e_tests
   test_study_runner.cpp
   test_bench.cpp
   test_observe.cpp
+  test_unstable_run.cpp
 )
 target_link_libraries(segwave_e2e_tests PRIVATE segwave_engine segwave_db segwave_study SQLite::SQLite3 GTest::gtest_main)
 target_compile_definitions(segwave_e2e_tests PRIVATE

@@ -145,3 +145,117 @@ TEST(Bench, BadAlternateOptionsAreRefusedNamingTheValue) {
     EXPECT_NE(out.find(c.message), std::string::npos) << out;
   }
 }
+
+// --variant: the plain run and each variant timed side by side in alternating blocks, each from
+// the same warmed-up state. The base computes the steps of a plain run; a variant computes its
+// own steps, the same for any thread count and from run to run.
+TEST(Bench, VariantsRunSideBySideEachWithItsOwnDeterministicBits) {
+  const fs::path dir = bench_dir("variants");
+  const std::string data = write_lattice(dir).string();
+  const std::vector<std::string> common = {"--initial", data, "--dt", "2e-6", "--warmup", "100", "--steps", "600",
+                                           "--format", "json"};
+  std::string plain, one, two;
+  std::vector<std::string> a = common;
+  a.insert(a.end(), {"--threads", "1"});
+  ASSERT_EQ(bench(dir, a, plain), 0) << plain;
+  const auto with_variants = [&](const char* threads) {
+    std::vector<std::string> v = common;
+    v.insert(v.end(), {"--threads", threads, "--block", "100", "--variant", "numerics.integrator=predictor_verlet",
+                       "--variant", "contact.wall_friction=viscous, contact.rotation=false"});
+    return v;
+  };
+  ASSERT_EQ(bench(dir, with_variants("1"), one), 0) << one;
+  ASSERT_EQ(bench(dir, with_variants("2"), two), 0) << two;
+  std::vector<std::string> hashes;
+  std::smatch m;
+  for (std::string rest = one; std::regex_search(rest, m, std::regex("\"state_hash\": \"([0-9a-f]+)\"")); rest = m.suffix())
+    hashes.push_back(m[1]);
+  ASSERT_EQ(hashes.size(), 3u) << one;
+  EXPECT_EQ("\"" + hashes[0] + "\"", field(plain, "state_hash")) << "the base must be the plain run";
+  EXPECT_NE(hashes[1], hashes[0]);
+  EXPECT_NE(hashes[2], hashes[0]);
+  EXPECT_EQ(std::regex_replace(one, std::regex("\"(seconds|particle_steps_per_s|cost|cost_round_median|setup_seconds)"
+                                               "\": [-0-9.e]+"), ""),
+            std::regex_replace(two, std::regex("\"(seconds|particle_steps_per_s|cost|cost_round_median|setup_seconds)"
+                                               "\": [-0-9.e]+"), ""))
+      << "one and two threads must give the same steps for every variant";
+  EXPECT_NE(one.find("\"variant\": \"base\", "), std::string::npos) << one;
+  EXPECT_NE(one.find("\"variant\": \"numerics.integrator=predictor_verlet\", "), std::string::npos) << one;
+  EXPECT_EQ(field(one, "rounds"), "6");
+}
+
+TEST(Bench, BadVariantsAreRefusedNamingTheValue) {
+  const fs::path dir = bench_dir("variants-refused");
+  const struct {
+    std::vector<std::string> args;
+    std::string message;
+  } cases[] = {
+      {{"--variant", "numerics.integrater=predictor_verlet"}, "unknown parameter \"numerics.integrater\""},
+      {{"--variant", "numerics.integrator"}, "\"numerics.integrator\" is not key=value"},
+      {{"--variant", "numerics.integrator=symplectic_euler"}, "retired"},
+      {{"--variant", "contact.rotation=maybe"}, "contact.rotation = maybe: not true or false"},
+      {{"--variant", "numerics.skin=-1"}, "numerics.skin = -1: must be >= 0"},
+      {{"--variant", "contact.rotation=false", "--steps", "1500"},
+       "--steps = 1500: with --variant it must be a multiple of --block = 1000"},
+      {{"--variant", "contact.rotation=false", "--alternate", "1,2"}, "--alternate and --variant: give one of them"},
+      {{"--length-scale", "2"}, "--length-scale: only with --initial"},
+      {{"--length-scale", "0"}, "--length-scale = 0: must be > 0"},
+  };
+  for (const auto& c : cases) {
+    std::string out;
+    EXPECT_EQ(bench(dir, c.args, out), 2) << out;
+    EXPECT_NE(out.find(c.message), std::string::npos) << out;
+  }
+}
+
+// --length-scale F repeats the bed along the axis into a drum F times as long (cost growth): two
+// copies hold twice the spheres (the lattice keeps clear of the caps), and the long drum keeps
+// the bits for any thread count.
+TEST(Bench, LengthScaleRepeatsTheBedAlongTheAxis) {
+  const fs::path dir = bench_dir("length-scale");
+  const std::string data = write_lattice(dir).string();
+  std::string base, twice, twice2, half;
+  const auto run = [&](const char* scale, const char* threads, std::string& out) {
+    return bench(dir, {"--initial", data, "--dt", "2e-6", "--warmup", "20", "--steps", "100", "--threads", threads,
+                       "--length-scale", scale, "--format", "json"},
+                 out);
+  };
+  ASSERT_EQ(run("1", "1", base), 0) << base;
+  ASSERT_EQ(run("2", "1", twice), 0) << twice;
+  ASSERT_EQ(run("2", "2", twice2), 0) << twice2;
+  ASSERT_EQ(run("0.5", "1", half), 0) << half;
+  const int n = std::stoi(field(base, "particles"));
+  EXPECT_EQ(std::stoi(field(twice, "particles")), 2 * n);
+  // Half the drum: the small spheres of the lattice's low half (z < -0.003 m), those wholly below
+  // the new cap at 35 mm from the low one.
+  EXPECT_LT(std::stoi(field(half, "particles")), n);
+  EXPECT_GT(std::stoi(field(half, "particles")), n / 4);
+  EXPECT_EQ(field(twice, "state_hash"), field(twice2, "state_hash"));
+  EXPECT_GT(std::stod(field(twice, "bytes_per_particle")), 100.0) << twice;  // state alone is 200+ bytes
+}
+
+// bench/cost-growth drives the above: one row per length scale, speeds, bytes per sphere and the
+// hash check against a plain one-thread run of the same steps.
+TEST(Bench, CostGrowthScriptTabulatesSpeedAndMemoryPerSize) {
+  const fs::path dir = bench_dir("cost-growth");
+  const std::string data = write_lattice(dir).string();
+  std::string lattice;
+  ASSERT_EQ(bench(dir, {"--initial", data, "--dt", "2e-6", "--warmup", "0", "--steps", "1", "--threads", "1",
+                        "--format", "json"},
+                  lattice),
+            0);
+  const std::string n = field(lattice, "particles");
+  const fs::path json = dir / "growth.json";
+  const int code = e2e::wait_exit(e2e::spawn(
+      {"/usr/bin/python3", std::string(SEGWAVE_SOURCE_DIR) + "/bench/cost-growth", "--study", SEGWAVE_STUDY_BINARY,
+       "--initial", data, "--bed-particles", n, "--length-scales", "1,2", "--work", "2e5", "--rounds", "2",
+       "--warmup-steps", "20", "--check-hash", "--json", json.string()},
+      (dir / "growth.out").string()));
+  const std::string out = slurp(dir / "growth.out");
+  ASSERT_EQ(code, 0) << out;
+  const std::string rows = slurp(json);
+  EXPECT_NE(rows.find("\"hash_ok\": true"), std::string::npos) << rows;
+  EXPECT_EQ(rows.find("\"hash_ok\": false"), std::string::npos) << rows;
+  EXPECT_NE(rows.find("\"particles\": " + std::to_string(2 * std::stoi(n))), std::string::npos) << rows;
+  EXPECT_NE(out.find("bytes/sph"), std::string::npos) << out;
+}
