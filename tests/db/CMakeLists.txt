@@ -16,3 +16,11 @@ add_test(NAME db.plot_scripts_smoke
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/plot_smoke.sh $<TARGET_FILE:segwave_synthetic_db>
           ${CMAKE_SOURCE_DIR}/scripts ${CMAKE_CURRENT_BINARY_DIR}/plot_smoke)
 set_tests_properties(db.plot_scripts_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# Two synthetic databases (a reference and three settings) for the speed-accuracy scripts.
+add_executable(segwave_synthetic_accuracy_db make_synthetic_accuracy_db.cpp)
+target_link_libraries(segwave_synthetic_accuracy_db PRIVATE segwave_db)
+add_test(NAME db.speed_accuracy_smoke
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/speed_accuracy_smoke.sh $<TARGET_FILE:segwave_synthetic_accuracy_db>
+          ${CMAKE_SOURCE_DIR}/scripts ${CMAKE_CURRENT_BINARY_DIR}/speed_accuracy_smoke)
+set_tests_properties(db.speed_accuracy_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

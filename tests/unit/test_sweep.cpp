@@ -636,3 +636,45 @@ TEST_F(SweepFile, LoadingWritesNothing) {
   EXPECT_FALSE(fs::exists(dir_ / "s-results"));
   EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 1);
 }
+
+// The speed-accuracy chart (examples/accuracy/, docs/speed-accuracy.md): one knob at a time
+// against the reference. Every run of every file equals the reference run of its ratio and
+// replica except in its file's knobs, and no two files compute the same run (separate output
+// directories would run it twice).
+TEST_F(SweepFile, AccuracyChartFilesVaryOneKnobEachAroundTheReference) {
+  const fs::path dir = kRepo / "examples" / "accuracy";
+  const Sweep reference = load_sweep(dir / "reference.toml");
+  ASSERT_EQ(reference.runs.size(), 6u);  // ratios 0.5 and 2, 3 replicas
+  const std::map<std::string, std::set<std::string>> knobs = {
+      {"steps-per-contact.toml", {"numerics.steps_per_contact"}},
+      {"stiffness.toml", {"numerics.steps_per_contact", "numerics.stiffness_scale"}},
+      {"integrator.toml", {"numerics.steps_per_contact", "numerics.integrator"}},
+      {"wall-friction.toml", {"numerics.steps_per_contact", "contact.wall_friction"}},
+      {"rotation.toml", {"numerics.steps_per_contact", "contact.rotation"}},
+      {"clip-attraction.toml", {"numerics.steps_per_contact", "contact.clip_attraction"}},
+  };
+  std::set<std::string> keys;
+  for (const RunSpec& r : reference.runs) keys.insert(r.key);
+  std::size_t files = 1;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() != ".toml" || entry.path().filename() == "reference.toml") continue;
+    SCOPED_TRACE(entry.path().filename().string());
+    ++files;
+    ASSERT_TRUE(knobs.count(entry.path().filename().string())) << "a chart file without its knobs listed here";
+    const std::set<std::string>& allowed = knobs.at(entry.path().filename().string());
+    const Sweep s = load_sweep(entry.path());
+    ASSERT_FALSE(s.runs.empty());
+    for (const RunSpec& r : s.runs) {
+      EXPECT_TRUE(keys.insert(r.key).second) << "run " << r.key << " is in two chart files";
+      const RunSpec* ref = nullptr;
+      for (const RunSpec& q : reference.runs)
+        if (q.density_ratio == r.density_ratio && q.replica == r.replica) ref = &q;
+      ASSERT_NE(ref, nullptr);
+      const auto a = canonical_map(r.params), b = canonical_map(ref->params);
+      for (const auto& [k, v] : a) {
+        if (b.at(k) != v) EXPECT_TRUE(allowed.count(k)) << k << " = " << v << " differs from the reference";
+      }
+    }
+  }
+  EXPECT_EQ(files, knobs.size() + 1);
+}

@@ -1,0 +1,349 @@
+#!/usr/bin/python3
+"""Speed against accuracy (issue 11, docs/speed-accuracy.md): every setting of a set of study
+databases against a reference setting, metric by metric, in units of the combined standard error
+of the replicas, with each setting's cost.
+
+A *setting* is a run's fully defaulted parameters without the seed and the small density (the
+replicas and density ratios of one grid point); its label is where it differs from the reference
+("numerics.steps_per_contact=10"). A *metric* is one number per run, taken from whatever columns
+the database has (so observables added later are picked up without a change here):
+  - every REAL column of `samples` (per sample: kinetic energy, angle of repose, q_mean, front,
+    q_excess, mixing index, flowing-layer thickness, surface speed, ...), as its mean over the
+    first and the second half of the run ("name@early", "name@late"; NULL samples skipped);
+  - every REAL column of `profile` (per slice: q, q_excess, ...), as its mean over the second
+    half in the left (z < 0) and right (z > 0) half of the drum ("name[z<0]@late", ...);
+  - every REAL column of `summary` except bookkeeping and standard errors (q_inf, the front's
+    arrival time, penetration, ...).
+Diagnostics of the numerics (max_overlap, contacts per particle) are left out unless --all.
+Per setting, density ratio and metric: the mean over the replicas and its standard error s/sqrt(n);
+against the reference's, z = (mean - mean_ref) / sqrt(se^2 + se_ref^2). A setting is *inside
+noise* when every |z| <= 2 (z of a metric whose spread is zero on both sides: 0 when the means
+are equal, else infinite). Cost: the mean over the replicas of the summed wall seconds of a
+setting's runs where every run has them, else its steps (total_steps) summed over the ratios; both
+relative to the reference. Binary-collision metrics (head-on, the setting's integrator, N and
+restitution; analytic, no database): the worst-case-over-phase relative errors of e and t_c.
+
+usage: speed_accuracy.py --reference REF.sqlite DB.sqlite [DB.sqlite ...]
+                         [--format table|csv|json] [--long] [--all] [--exclude NAME ...]
+"""
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+
+from segwave_results import fail, open_results
+
+DIAGNOSTICS = {"max_overlap", "contacts_per_particle", "wall_contacts_per_particle"}
+NOT_METRICS = {"run_key", "idx", "step", "time", "sample_idx", "slice_idx", "z"}
+SUMMARY_BOOKKEEPING = {"window_start", "window_end", "window_samples", "samples", "last_time"}
+SETTING_FREE = ("scene.seed", "scene.small.density")  # what differs between replicas and ratios
+INSIDE_NOISE = 2.0
+
+
+def real_columns(db, table):
+    cols = []
+    for _, name, decl, *_ in db.execute(f"PRAGMA table_info({table})"):
+        if name not in NOT_METRICS and "REAL" in (decl or "").upper():
+            cols.append(name)
+    return cols
+
+
+def has_table(db, table):
+    return db.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (table,)).fetchone() is not None
+
+
+def parse_params(text):
+    out = {}
+    for line in text.splitlines():
+        if " = " in line:
+            k, v = line.split(" = ", 1)
+            out[k] = v
+    return out
+
+
+def mean(xs):
+    xs = [x for x in xs if x is not None and not math.isnan(x)]
+    return sum(xs) / len(xs) if xs else float("nan")
+
+
+def run_metrics(db, key, include_all):
+    """{metric: value} of one run."""
+    out = {}
+    cols = [c for c in real_columns(db, "samples") if include_all or c not in DIAGNOSTICS]
+    if cols:
+        rows = db.execute(f"SELECT time, {', '.join(cols)} FROM samples WHERE run_key = ? ORDER BY idx", (key,)).fetchall()
+        if rows:
+            end = rows[-1][0]
+            for j, c in enumerate(cols, start=1):
+                out[c + "@early"] = mean([r[j] for r in rows if 0 < r[0] <= 0.5 * end])
+                out[c + "@late"] = mean([r[j] for r in rows if r[0] > 0.5 * end])
+    if has_table(db, "profile"):
+        pcols = [c for c in real_columns(db, "profile") if include_all or c not in DIAGNOSTICS]
+        if pcols:
+            rows = db.execute(f"SELECT s.time, p.z, {', '.join('p.' + c for c in pcols)} FROM profile p JOIN samples s "
+                              "ON s.run_key = p.run_key AND s.idx = p.sample_idx WHERE p.run_key = ?", (key,)).fetchall()
+            if rows:
+                end = max(r[0] for r in rows)
+                for j, c in enumerate(pcols, start=2):
+                    out[c + "[z<0]@late"] = mean([r[j] for r in rows if r[0] > 0.5 * end and r[1] < 0])
+                    out[c + "[z>0]@late"] = mean([r[j] for r in rows if r[0] > 0.5 * end and r[1] > 0])
+    if has_table(db, "summary"):
+        scols = [c for c in real_columns(db, "summary")
+                 if c not in SUMMARY_BOOKKEEPING and not c.endswith("_stderr")]
+        if scols:
+            row = db.execute(f"SELECT {', '.join(scols)} FROM summary WHERE run_key = ?", (key,)).fetchone()
+            if row:
+                for c, v in zip(scols, row):
+                    out[c] = float("nan") if v is None else v
+    return out
+
+
+def load_runs(path, include_all):
+    db = open_results(path)
+    runs = []
+    for key, ratio, replica, params_text, steps, wall in db.execute(
+            "SELECT key, density_ratio, replica, params_text, total_steps, wall_seconds FROM runs "
+            "WHERE status = 'done' ORDER BY density_ratio, replica, key"):
+        params = parse_params(params_text)
+        setting = {k: v for k, v in params.items() if k not in SETTING_FREE}
+        runs.append({"key": key, "ratio": ratio, "replica": replica, "params": params, "setting": setting,
+                     "steps": steps or 0, "wall": wall, "metrics": run_metrics(db, key, include_all), "db": path})
+    return runs
+
+
+def setting_id(setting):
+    return tuple(sorted(setting.items()))
+
+
+def label_of(setting, reference):
+    diff = [f"{k}={v}" for k, v in sorted(setting.items()) if reference.get(k) != v]
+    return ", ".join(diff) if diff else "reference"
+
+
+def stats(values):
+    xs = [x for x in values if x is not None and not math.isnan(x)]
+    n = len(xs)
+    if n == 0:
+        return float("nan"), float("nan"), 0
+    m = sum(xs) / n
+    se = math.sqrt(sum((x - m) ** 2 for x in xs) / (n - 1)) / math.sqrt(n) if n >= 2 else float("nan")
+    return m, se, n
+
+
+def z_score(m, se, m_ref, se_ref):
+    if math.isnan(m) or math.isnan(m_ref):
+        return float("nan")
+    combined = math.sqrt((0.0 if math.isnan(se) else se) ** 2 + (0.0 if math.isnan(se_ref) else se_ref) ** 2)
+    if math.isnan(se) and math.isnan(se_ref):
+        return float("nan")  # a single run on both sides: no spread to compare with
+    if combined == 0:
+        return 0.0 if m == m_ref else math.copysign(math.inf, m - m_ref)
+    return (m - m_ref) / combined
+
+
+# ---------------------------------------------------------------------------------------------
+# Binary collision (the 1-D linear spring-dashpot of docs/physics.md): head-on, contact onset at
+# `phase` of a step, the setting's integrator; e and t_c against the closed forms.
+
+def damping_ratio(e):
+    ln = math.log(e)
+    return -ln / math.sqrt(math.pi ** 2 + ln * ln)
+
+
+def collision(integrator, n, e, phase, clip):
+    zeta = damping_ratio(e)
+    t_c = math.pi / math.sqrt(1 - zeta * zeta)  # omega0 = 1
+    dt = t_c / n
+    x, v = -dt * (1.0 + phase), 1.0  # x: overlap; the contact starts after (1 + phase) steps
+
+    def acc(x, v):
+        if x <= 0:
+            return 0.0
+        a = -(x + 2 * zeta * v)
+        return min(a, 0.0) if clip else a
+
+    a = acc(x, v)
+    t_in = 1.0 + phase
+    touched = False
+    for k in range(1, 100000):
+        u = v + 0.5 * dt * a
+        x = x + dt * u
+        a = acc(x, u + 0.5 * dt * a if integrator == "predictor_verlet" else u)
+        v = u + 0.5 * dt * a
+        if x > 0:
+            touched = True
+        elif touched:
+            t_out = k - x / v / dt  # free flight back to zero overlap, in steps
+            return -v, (t_out - t_in) * dt / t_c
+    return float("nan"), float("nan")
+
+
+def collision_errors(setting):
+    """Worst case over 40 contact phases of |e / e_target - 1| and |t / t_c - 1| (pairs)."""
+    integrator = setting.get("numerics.integrator", "velocity_verlet")
+    try:
+        n = float(setting.get("numerics.steps_per_contact", "20"))
+        e = float(setting.get("contact.restitution_pp", "0.58"))
+    except ValueError:
+        return float("nan"), float("nan")
+    if float(setting.get("numerics.dt", "0")) > 0:
+        return float("nan"), float("nan")  # a fixed dt: N differs per pair kind
+    clip = setting.get("contact.clip_attraction", "false") == "true"
+    target = e
+    if clip:  # the clipped dashpot's own closed form (docs/physics.md)
+        zeta = damping_ratio(e)
+        target = e * math.exp(2 * zeta * math.asin(zeta) / math.sqrt(1 - zeta * zeta))
+    worst_e = worst_t = 0.0
+    for k in range(40):
+        e_k, t_k = collision(integrator, n, e, (k + 0.5) / 40, clip)
+        worst_e = max(worst_e, abs(e_k / target - 1))
+        if not clip:
+            worst_t = max(worst_t, abs(t_k - 1))
+    return worst_e, (worst_t if not clip else float("nan"))
+
+
+# ---------------------------------------------------------------------------------------------
+
+def analyse(reference_path, paths, include_all=False, exclude=()):
+    ref_runs = load_runs(reference_path, include_all)
+    if not ref_runs:
+        fail(f"no finished runs in the reference database {reference_path}")
+    ref_ids = {setting_id(r["setting"]) for r in ref_runs}
+    if len(ref_ids) != 1:
+        fail(f"the reference database {reference_path} holds {len(ref_ids)} settings; expected one (its replicas "
+             "and density ratios)")
+    reference = ref_runs[0]["setting"]
+    by_setting = {}
+    seen_keys = set()
+    for path in [reference_path] + [p for p in paths if p != reference_path]:
+        runs = ref_runs if path == reference_path else load_runs(path, include_all)
+        for r in runs:
+            if r["key"] in seen_keys:
+                continue  # the same run in two databases (a shared grid point)
+            seen_keys.add(r["key"])
+            by_setting.setdefault(setting_id(r["setting"]), []).append(r)
+    ref_id = setting_id(reference)
+    ratios = sorted({r["ratio"] for r in by_setting[ref_id]})
+
+    def group_stats(runs):
+        out = {}
+        for ratio in ratios:
+            rr = [r for r in runs if r["ratio"] == ratio]
+            names = sorted({m for r in rr for m in r["metrics"]})
+            for m in names:
+                if m in exclude or m.split("@")[0].split("[")[0] in exclude:
+                    continue
+                out[(m, ratio)] = stats([r["metrics"].get(m, float("nan")) for r in rr])
+        return out
+
+    def cost(runs):
+        reps = max(1, len({r["replica"] for r in runs}))
+        walls = [r["wall"] for r in runs]
+        wall = sum(walls) / reps if walls and all(w is not None and w > 0 for w in walls) else float("nan")
+        return wall, sum(r["steps"] for r in runs) / reps
+
+    ref_stats = group_stats(by_setting[ref_id])
+    ref_wall, ref_steps = cost(by_setting[ref_id])
+    settings = []
+    for sid, runs in by_setting.items():
+        setting = dict(sid)
+        st = group_stats(runs)
+        wall, steps = cost(runs)
+        rows = []
+        for (m, ratio), (mean_s, se_s, n_s) in sorted(st.items(), key=lambda kv: (kv[0][0], kv[0][1])):
+            if (m, ratio) not in ref_stats:
+                continue
+            mean_r, se_r, n_r = ref_stats[(m, ratio)]
+            rows.append({"metric": m, "ratio": ratio, "mean": mean_s, "stderr": se_s, "replicas": n_s,
+                         "ref_mean": mean_r, "ref_stderr": se_r, "ref_replicas": n_r,
+                         "z": z_score(mean_s, se_s, mean_r, se_r)})
+        finite = [abs(r["z"]) for r in rows if not math.isnan(r["z"])]
+        worst = max(rows, key=lambda r: -1 if math.isnan(r["z"]) else abs(r["z"]), default=None)
+        e_err, t_err = collision_errors(setting)
+        use_wall = not math.isnan(wall) and not math.isnan(ref_wall) and ref_wall > 0
+        settings.append({
+            "label": label_of(setting, reference), "reference": sid == ref_id,
+            "replicas": len({r["replica"] for r in runs}), "ratios": sorted({r["ratio"] for r in runs}),
+            "cost": (wall / ref_wall) if use_wall else (steps / ref_steps if ref_steps else float("nan")),
+            "cost_basis": "wall seconds" if use_wall else "steps",
+            "wall_seconds": wall, "steps": steps,
+            "max_abs_z": max(finite) if finite else float("nan"),
+            "worst_metric": f"{worst['metric']} (ratio {worst['ratio']:g})" if worst and finite and max(finite) > 0 else "",
+            "inside_noise": bool(finite) and max(finite) <= INSIDE_NOISE,
+            "restitution_error": e_err, "contact_time_error": t_err,
+            "metrics": rows})
+    settings.sort(key=lambda s: (not s["reference"], s["cost"], s["label"]))
+    return {"reference": reference_path, "ratios": ratios, "settings": settings}
+
+
+def fmt(x, spec=".3g"):
+    return "" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("databases", nargs="+", help="results.sqlite of the studies to compare")
+    ap.add_argument("--reference", required=True, help="results.sqlite whose one setting is the reference")
+    ap.add_argument("--format", default="table", choices=["table", "csv", "json"])
+    ap.add_argument("--long", action="store_true", help="one row per setting, metric and ratio (csv, table)")
+    ap.add_argument("--all", action="store_true", help="also the numerics' diagnostics (max_overlap, contacts)")
+    ap.add_argument("--exclude", action="append", default=[], help="leave out this metric (or column); repeatable")
+    ap.add_argument("--out", help="write here instead of stdout")
+    args = ap.parse_args(argv)
+    result = analyse(args.reference, args.databases, args.all, set(args.exclude))
+    out = io.StringIO()
+    if args.format == "json":
+        json.dump(result, out, indent=1, default=lambda x: None)
+        out.write("\n")
+    elif args.long:
+        w = csv.writer(out, lineterminator="\n") if args.format == "csv" else None
+        header = ["setting", "metric", "ratio", "mean", "stderr", "replicas", "ref_mean", "ref_stderr", "z"]
+        if w:
+            w.writerow(header)
+        else:
+            out.write(f"{'setting':<44} {'metric':<36} {'ratio':>5} {'mean':>10} {'stderr':>9} {'ref':>10} "
+                      f"{'ref se':>9} {'z':>7}\n")
+        for s in result["settings"]:
+            for r in s["metrics"]:
+                vals = [s["label"], r["metric"], r["ratio"], r["mean"], r["stderr"], r["replicas"], r["ref_mean"],
+                        r["ref_stderr"], r["z"]]
+                if w:
+                    w.writerow(["" if isinstance(v, float) and math.isnan(v) else v for v in vals])
+                else:
+                    out.write(f"{s['label'][:44]:<44} {r['metric'][:36]:<36} {r['ratio']:>5g} {fmt(r['mean']):>10} "
+                              f"{fmt(r['stderr']):>9} {fmt(r['ref_mean']):>10} {fmt(r['ref_stderr']):>9} "
+                              f"{fmt(r['z'], '.2f'):>7}\n")
+    else:
+        header = ["setting", "cost", "cost_basis", "replicas", "max_abs_z", "inside_noise", "worst_metric",
+                  "restitution_error", "contact_time_error"]
+        if args.format == "csv":
+            w = csv.writer(out, lineterminator="\n")
+            w.writerow(header)
+            for s in result["settings"]:
+                w.writerow([s["label"], fmt(s["cost"], ".6g"), s["cost_basis"], s["replicas"], fmt(s["max_abs_z"], ".4g"),
+                            s["inside_noise"], s["worst_metric"], fmt(s["restitution_error"], ".4g"),
+                            fmt(s["contact_time_error"], ".4g")])
+        else:
+            out.write(f"reference: {result['reference']} (density ratios {', '.join(f'{r:g}' for r in result['ratios'])})\n")
+            out.write(f"{'setting':<48} {'cost':>7} {'reps':>4} {'max|z|':>7} {'noise':>6}  {'e err':>7} {'t_c err':>7}  "
+                      "worst metric\n")
+            for s in result["settings"]:
+                out.write(f"{s['label'][:48]:<48} {fmt(s['cost'], '.3f'):>7} {s['replicas']:>4} "
+                          f"{fmt(s['max_abs_z'], '.2f'):>7} {('inside' if s['inside_noise'] else 'OUT'):>6}  "
+                          f"{fmt(s['restitution_error'], '.2%'):>7} {fmt(s['contact_time_error'], '.2%'):>7}  "
+                          f"{s['worst_metric']}\n")
+            basis = {s["cost_basis"] for s in result["settings"]}
+            out.write(f"cost: relative to the reference, from {' and '.join(sorted(basis))}; inside noise: every "
+                      f"metric within {INSIDE_NOISE:g} combined standard errors of the reference\n")
+    if args.out:
+        with open(args.out, "w") as f:
+            f.write(out.getvalue())
+    else:
+        sys.stdout.write(out.getvalue())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
