@@ -672,7 +672,9 @@ TEST_F(SweepFile, AccuracyChartFilesVaryOneKnobEachAroundTheReference) {
       ASSERT_NE(ref, nullptr);
       const auto a = canonical_map(r.params), b = canonical_map(ref->params);
       for (const auto& [k, v] : a) {
-        if (b.at(k) != v) EXPECT_TRUE(allowed.count(k)) << k << " = " << v << " differs from the reference";
+        if (b.at(k) != v) {
+          EXPECT_TRUE(allowed.count(k)) << k << " = " << v << " differs from the reference";
+        }
       }
     }
   }
