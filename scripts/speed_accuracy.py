@@ -270,6 +270,7 @@ def analyse(reference_path, paths, include_all=False, exclude=()):
             "cost_basis": "wall seconds" if use_wall else "steps",
             "wall_seconds": wall, "steps": steps,
             "max_abs_z": max(finite) if finite else float("nan"),
+            "beyond_noise": sum(1 for z in finite if z > INSIDE_NOISE), "compared": len(finite),
             "worst_metric": f"{worst['metric']} (ratio {worst['ratio']:g})" if worst and finite and max(finite) > 0 else "",
             "inside_noise": bool(finite) and max(finite) <= INSIDE_NOISE,
             "restitution_error": e_err, "contact_time_error": t_err,
@@ -317,26 +318,28 @@ def main(argv=None):
                               f"{fmt(r['z'], '.2f'):>7}\n")
     else:
         header = ["setting", "cost", "cost_basis", "replicas", "max_abs_z", "inside_noise", "worst_metric",
-                  "restitution_error", "contact_time_error"]
+                  "restitution_error", "contact_time_error", "beyond_noise", "compared"]
         if args.format == "csv":
             w = csv.writer(out, lineterminator="\n")
             w.writerow(header)
             for s in result["settings"]:
                 w.writerow([s["label"], fmt(s["cost"], ".6g"), s["cost_basis"], s["replicas"], fmt(s["max_abs_z"], ".4g"),
                             s["inside_noise"], s["worst_metric"], fmt(s["restitution_error"], ".4g"),
-                            fmt(s["contact_time_error"], ".4g")])
+                            fmt(s["contact_time_error"], ".4g"), s["beyond_noise"], s["compared"]])
         else:
             out.write(f"reference: {result['reference']} (density ratios {', '.join(f'{r:g}' for r in result['ratios'])})\n")
-            out.write(f"{'setting':<48} {'cost':>7} {'reps':>4} {'max|z|':>7} {'noise':>6}  {'e err':>7} {'t_c err':>7}  "
-                      "worst metric\n")
+            out.write(f"{'setting':<48} {'cost':>7} {'reps':>4} {'max|z|':>7} {'noise':>6} {'>2':>8}  {'e err':>7} "
+                      f"{'t_c err':>7}  worst metric\n")
             for s in result["settings"]:
                 out.write(f"{s['label'][:48]:<48} {fmt(s['cost'], '.3f'):>7} {s['replicas']:>4} "
-                          f"{fmt(s['max_abs_z'], '.2f'):>7} {('inside' if s['inside_noise'] else 'OUT'):>6}  "
+                          f"{fmt(s['max_abs_z'], '.2f'):>7} {('inside' if s['inside_noise'] else 'OUT'):>6} "
+                          f"{str(s['beyond_noise']) + '/' + str(s['compared']):>8}  "
                           f"{fmt(s['restitution_error'], '.2%'):>7} {fmt(s['contact_time_error'], '.2%'):>7}  "
                           f"{s['worst_metric']}\n")
             basis = {s["cost_basis"] for s in result["settings"]}
             out.write(f"cost: relative to the reference, from {' and '.join(sorted(basis))}; inside noise: every "
-                      f"metric within {INSIDE_NOISE:g} combined standard errors of the reference\n")
+                      f"metric within {INSIDE_NOISE:g} combined standard errors of the reference; >2: metrics beyond "
+                      "that, of those compared (noise alone puts about 1 in 20 of independent metrics there)\n")
     if args.out:
         with open(args.out, "w") as f:
             f.write(out.getvalue())

@@ -34,7 +34,7 @@ void write(const std::filesystem::path& file, const std::vector<std::pair<int, d
         run.total_steps = run.step = 6000 * n;
         run.wall_seconds = 36.0 * n;
         segwave::ObservationLog log = test::synthetic_log(ratio, run.seed);
-        for (double& a : log.angle_of_repose) a += offset;  // NaN (the first sample) stays NaN
+        for (double& a : log[segwave::obs("angle_of_repose")]) a += offset;  // NaN (the first sample) stays NaN
         db.ingest_run(run, log, PlateauWindow{40.0, 60.0});
       }
 }

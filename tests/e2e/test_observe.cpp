@@ -31,7 +31,7 @@ SimulationParams tiny_drum() {
   p.drum.length = 0.020;
   p.scene.n_total = 0;
   p.scene.species[kSmall].density = 0.5 * p.scene.species[kLarge].density;
-  p.scene.settle_ke_fraction = 1e-3;
+  p.scene.settle_speed_fraction = 0.03;
   p.scene.seed = 17;
   p.observe.sample_interval = 0.005;
   p.observe.segregation.slice_width = 0.004;
