@@ -368,6 +368,21 @@ class Loader {
 
   std::vector<double> read_values(const std::string& path, const toml::node& n, bool integer, bool positive = false);
   std::vector<AxisValue> read_flags_or_names(const std::string& path, const toml::node& n, const KeySpec& spec);
+  // The values sorted, each once: a repeat is an error at its place (both would be the same run).
+  template <typename T>
+  std::vector<T> sorted_once(const std::string& path, std::vector<std::pair<T, Place>> values) {
+    std::stable_sort(values.begin(), values.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<T> out;
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (i > 0 && values[i].first == values[i - 1].first) {
+        error(values[i].second, path + ": the value " + show(values[i].first) +
+                                    " appears twice; allowed: each value once (each would be the same run)");
+        continue;
+      }
+      out.push_back(values[i].first);
+    }
+    return out;
+  }
   std::vector<double> read_range(const std::string& path, const toml::table& t, bool integer);
   void read_axes(const toml::table& axes, const std::string& prefix);
   void add_axis(const std::string& written, const toml::node& values, Place key_place);
@@ -643,17 +658,7 @@ std::vector<double> Loader::read_values(const std::string& path, const toml::nod
         error(vp, path + ": the value " + show(v) + " is out of range; allowed: numbers > 0");
         return {};
       }
-  std::stable_sort(values.begin(), values.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::vector<double> out;
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (i > 0 && values[i].first == values[i - 1].first) {
-      error(values[i].second, path + ": the value " + show(values[i].first) +
-                                  " appears twice; allowed: each value once (each would be the same run)");
-      continue;
-    }
-    out.push_back(values[i].first);
-  }
-  return out;
+  return sorted_once(path, std::move(values));
 }
 
 // { start, stop, step }: start + k * step for k = 0, 1, ... up to stop (included when it is
@@ -869,17 +874,7 @@ std::vector<AxisValue> Loader::read_flags_or_names(const std::string& path, cons
   } else {
     element(n, "");
   }
-  std::stable_sort(values.begin(), values.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::vector<AxisValue> out;
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (i > 0 && values[i].first == values[i - 1].first) {
-      error(values[i].second, path + ": the value " + show(values[i].first) +
-                                  " appears twice; allowed: each value once (each would be the same run)");
-      continue;
-    }
-    out.push_back(values[i].first);
-  }
-  return out;
+  return sorted_once(path, std::move(values));
 }
 
 void Loader::read_study(Sweep& s) const {

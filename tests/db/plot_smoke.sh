@@ -4,32 +4,10 @@
 # usage: plot_smoke.sh SYNTHETIC_DB_TOOL SCRIPTS_DIR WORK_DIR
 set -u
 tool=$1 scripts=$2 work=$3
-py=/usr/bin/python3
-if [ ! -x "$py" ] || ! "$py" -c 'import matplotlib, numpy' 2>/dev/null; then
-  echo "skipped: $py with matplotlib and numpy is not available"
-  exit 77
-fi
+. "$(dirname "$0")/smoke_helpers.sh"
 rm -rf "$work" && mkdir -p "$work" || exit 1
 db=$work/results.sqlite
 "$tool" "$db" || { echo "FAIL: could not write the synthetic database"; exit 1; }
-fail=0
-check_png() {  # name, file
-  if [ "$(head -c 8 "$2" 2>/dev/null | od -An -c | tr -d ' ')" = '211PNG\r\n032\n' ]; then
-    echo "ok: $1 wrote $2"
-  else
-    echo "FAIL: $1 did not write a PNG at $2"; fail=1
-  fi
-}
-run() {  # expected: 0 or nonzero; then the command
-  want=$1; shift
-  out=$("$@" 2>&1); rc=$?
-  if { [ "$want" = 0 ] && [ $rc -ne 0 ]; } || { [ "$want" != 0 ] && [ $rc -eq 0 ]; }; then
-    echo "FAIL ($rc): $*"; echo "$out"; fail=1
-  else
-    echo "ok ($rc): $* ${out:+-> $(echo "$out" | tail -1)}"
-  fi
-}
-export MPLBACKEND=Agg
 run 0 "$py" "$scripts/plot_fig2.py" "$db" --out "$work/fig2.png";          check_png plot_fig2 "$work/fig2.png"
 run 0 "$py" "$scripts/plot_fig2.py" "$db" --logx --out "$work/fig2_log.png"; check_png plot_fig2 "$work/fig2_log.png"
 run 0 "$py" "$scripts/plot_fig3.py" "$db" --ratio 2 --out "$work/fig3_2.png"; check_png plot_fig3 "$work/fig3_2.png"

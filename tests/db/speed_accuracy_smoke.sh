@@ -5,28 +5,13 @@
 # usage: speed_accuracy_smoke.sh SYNTHETIC_TOOL SCRIPTS_DIR WORK_DIR
 set -u
 tool=$1 scripts=$2 work=$3
-py=/usr/bin/python3
-if [ ! -x "$py" ] || ! "$py" -c 'import matplotlib, numpy' 2>/dev/null; then
-  echo "skipped: $py with matplotlib and numpy is not available"
-  exit 77
-fi
+. "$(dirname "$0")/smoke_helpers.sh"
 rm -rf "$work" && mkdir -p "$work" || exit 1
 "$tool" "$work" || { echo "FAIL: could not write the synthetic databases"; exit 1; }
 ref=$work/reference.sqlite steps=$work/steps.sqlite
-fail=0
 expect() {  # description, grep pattern, file
   if grep -q -- "$2" "$3"; then echo "ok: $1"; else echo "FAIL: $1 (no '$2' in $3)"; cat "$3"; fail=1; fi
 }
-run() {  # expected: 0 or nonzero; then the command
-  want=$1; shift
-  out=$("$@" 2>&1); rc=$?
-  if { [ "$want" = 0 ] && [ $rc -ne 0 ]; } || { [ "$want" != 0 ] && [ $rc -eq 0 ]; }; then
-    echo "FAIL ($rc): $*"; echo "$out"; fail=1
-  else
-    echo "ok ($rc): $* ${out:+-> $(echo "$out" | tail -1)}"
-  fi
-}
-export MPLBACKEND=Agg
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --format csv --out "$work/table.csv"
 # setting,cost,cost_basis,replicas,max_abs_z,inside_noise,worst_metric,...
 expect "the reference comes first, cost 1, inside noise" '^reference,1,wall seconds,3,0,True' "$work/table.csv"
@@ -41,11 +26,7 @@ if grep -q 'max_overlap' "$work/long.csv"; then echo "FAIL: diagnostics listed w
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --format json --out "$work/table.json"
 expect "json has the restitution error" '"restitution_error"' "$work/table.json"
 run 0 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$steps" --out "$work/chart.png"
-if [ "$(head -c 8 "$work/chart.png" 2>/dev/null | od -An -c | tr -d ' ')" = '211PNG\r\n032\n' ]; then
-  echo "ok: plot_speed_accuracy wrote a PNG"
-else
-  echo "FAIL: plot_speed_accuracy did not write a PNG"; fail=1
-fi
+check_png plot_speed_accuracy "$work/chart.png"
 run 0 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$steps" --metric angle_of_repose@late --out "$work/one.png"
 run 1 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$steps" --metric no_such_metric --out "$work/x.png"
 run 1 "$py" "$scripts/speed_accuracy.py" --reference "$work/missing.sqlite" "$steps"

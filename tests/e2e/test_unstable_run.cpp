@@ -13,23 +13,18 @@
 #include "checkpoint.h"
 #include "process.h"
 #include "scene.h"
+#include "tiny_drum.h"
 
 using namespace segwave;
 namespace fs = std::filesystem;
 
 namespace {
 
-// The tiny drum of the worker tests (about 300 particles), at N = steps_per_contact.
+// The tiny drum of the worker tests at N = steps_per_contact.
 SimulationParams tiny_drum(double steps_per_contact, bool allow_unstable) {
-  SimulationParams p;
-  p.drum.radius = 0.010;
-  p.drum.length = 0.020;
-  p.scene.n_total = 0;
-  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
-  p.scene.settle_speed_fraction = 0.03;
+  SimulationParams p = e2e::tiny_drum();
   p.numerics.steps_per_contact = steps_per_contact;
   p.numerics.allow_unstable_dt = allow_unstable;
-  p.observe.sample_interval = 0.005;
   return p;
 }
 

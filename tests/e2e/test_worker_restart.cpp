@@ -18,21 +18,16 @@
 #include "rng.h"
 #include "simulation.h"
 #include "snapshot.h"
+#include "tiny_drum.h"
 
 using namespace segwave;
 namespace fs = std::filesystem;
 
 namespace {
 
-// A tiny drum (about 300 particles) so that a whole run takes a second or two.
+// The tiny drum (tiny_drum.h) with five slices.
 SimulationParams tiny_drum() {
-  SimulationParams p;
-  p.drum.radius = 0.010;
-  p.drum.length = 0.020;
-  p.scene.n_total = 0;
-  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
-  p.scene.settle_speed_fraction = 0.03;
-  p.observe.sample_interval = 0.005;
+  SimulationParams p = e2e::tiny_drum();
   p.observe.segregation.slice_width = 0.004;
   return p;
 }

@@ -1,8 +1,9 @@
 // Model terms a scene may switch (docs/physics.md, "Model terms"): the viscous wall law
 // (contact.wall_friction = "viscous") against the seed's static-friction spring, and particles
 // without rotation (contact.rotation = false), against closed forms. The viscous law's slip decay
-// is in test_predictor.cpp (with both integrators); here gross sliding, where every tangential
-// law reduces to mu |F_n|, and sliding to rest without rotation.
+// is in test_predictor.cpp (with both integrators), gross sliding with either law and without
+// rotation in test_oblique_impact.cpp; here the history, sliding to rest without rotation, and
+// the stability limits that follow the switches.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,69 +17,6 @@ using namespace segwave;
 using namespace segwave::verification;
 
 namespace {
-
-constexpr double kMu = 0.1;
-constexpr double kNormalSpeed = 0.1;      // [m/s]
-constexpr double kTangentialSpeed = 0.2;  // [m/s]
-constexpr double kStepsPerContact = 1000;
-
-// Gross sliding on a wall (as test_oblique_impact.cpp, which takes the spring): the viscous
-// force gamma_s |v_t| exceeds mu |F_n| all through the contact (at the default gamma_s = gamma_n
-// of the wall it is 0.14 gamma_n at the least against a cap of at most 0.06 gamma_n), so the
-// tangential impulse is mu J m v_n, J = (1 + e) + 2 (e_clip - e) for the seed's unclipped
-// dashpot: v_t' = v_t - mu J v_n, and with rotation omega' = (5/2) mu J v_n / r. Without rotation
-// the spin stays zero and v_t' is the same: in gross sliding the force does not depend on the
-// tangential mass.
-struct SlidingCase {
-  const char* name;
-  Wall wall;
-  WallFriction law;
-  bool rotation;
-};
-
-class WallGrossSliding : public ::testing::TestWithParam<SlidingCase> {
- protected:
-  void SetUp() override {
-    p_ = isolated_params();
-    p_.contact.mu_pw = kMu;
-    p_.contact.wall_friction = GetParam().law;
-    p_.contact.rotation = GetParam().rotation;
-    // The spring reaches the cap within the first step only when stiff (test_oblique_impact.cpp).
-    p_.contact.k_s_ratio = 20.0 / 7.0;
-    result_ = simulate_wall_impact(p_, kLarge, GetParam().wall, kNormalSpeed, kTangentialSpeed, kStepsPerContact);
-  }
-  int tangential_axis() const { return GetParam().wall == Wall::cap ? 0 : 2; }
-  SimulationParams p_;
-  ImpactResult result_;
-};
-
-// The viscous law is saturated from the first step, so only the O(dt) error of J remains
-// (measured 2e-5 with the spring at N = 1000, test_oblique_impact.cpp): 1e-3 of the impulse,
-// 13x tighter than the 1.3 % the textbook mu (1 + e) would miss by.
-TEST_P(WallGrossSliding, TangentialVelocityDropsByMuTimesTheAbsoluteNormalImpulse) {
-  const double j = unclipped_absolute_normal_impulse(p_.contact.restitution_pw);
-  const double expected = kTangentialSpeed - kMu * j * kNormalSpeed;
-  EXPECT_NEAR(result_.velocity[0][tangential_axis()], expected, 1e-3 * kMu * j * kNormalSpeed);
-}
-
-TEST_P(WallGrossSliding, SpinIsFiveHalvesOfTheImpulseOverRadiusOrZeroWithoutRotation) {
-  const double j = unclipped_absolute_normal_impulse(p_.contact.restitution_pw);
-  const double sign = GetParam().wall == Wall::cap ? -1.0 : 1.0;  // as test_oblique_impact.cpp
-  const double expected = sign * 2.5 * kMu * j * kNormalSpeed / sphere_radius(p_, kLarge);
-  if (GetParam().rotation) {
-    EXPECT_NEAR(result_.omega[0].y(), expected, 1e-3 * std::abs(expected));
-  } else {
-    EXPECT_EQ(result_.omega[0], Vec3::Zero()) << "no torques: the spin stays exactly zero";
-  }
-}
-
-INSTANTIATE_TEST_SUITE_P(
-    Laws, WallGrossSliding,
-    ::testing::Values(SlidingCase{"ViscousOnCap", Wall::cap, WallFriction::viscous, true},
-                      SlidingCase{"ViscousOnMantle", Wall::mantle, WallFriction::viscous, true},
-                      SlidingCase{"ViscousOnCapWithoutRotation", Wall::cap, WallFriction::viscous, false},
-                      SlidingCase{"SpringOnMantleWithoutRotation", Wall::mantle, WallFriction::spring, false}),
-    [](const auto& info) { return std::string(info.param.name); });
 
 // The viscous wall law keeps no history: a sphere that rests on the mantle and slides along it
 // leaves every wall spring at exactly zero, where the spring law stores a non-zero one.

@@ -23,10 +23,17 @@ constexpr double kNormalSpeed = 0.1;       // [m/s]
 constexpr double kTangentialSpeed = 0.2;   // [m/s]
 constexpr double kStepsPerContact = 1000;
 
+// The wall's tangential law and the rotation switch (docs/physics.md, "Model terms") do not
+// change gross sliding: every law is mu |F_n| there (the viscous one, gamma_s |v_t| with the
+// default gamma_s = gamma_n of the wall, is at least 0.14 gamma_n against a cap of at most
+// 0.06 gamma_n), and the force does not depend on the tangential mass; without rotation the
+// spin stays zero.
 struct WallObliqueCase {
   const char* name;
   Wall wall;
   bool clip;
+  WallFriction law = WallFriction::spring;
+  bool rotation = true;
 };
 
 class WallObliqueImpact : public ::testing::TestWithParam<WallObliqueCase> {
@@ -35,6 +42,8 @@ class WallObliqueImpact : public ::testing::TestWithParam<WallObliqueCase> {
     p_ = isolated_params();
     p_.contact.mu_pw = kMu;
     p_.contact.clip_attraction = GetParam().clip;
+    p_.contact.wall_friction = GetParam().law;
+    p_.contact.rotation = GetParam().rotation;
     // A stiff spring (10x the default 2/7 k_n) reaches the Coulomb cap within the first step.
     // With the default the spring needs t* = mu gamma_n v_n / (k_s v_t) to catch up with the
     // dashpot's jump of F_n at contact onset, which costs 2 mu zeta^2 k_n v_n / (k_s v_t J) =
@@ -68,6 +77,10 @@ TEST_P(WallObliqueImpact, SpinIsFiveHalvesMuTimesTheAbsoluteNormalImpulseOverRad
   const double r = sphere_radius(p_, kLarge);
   const double sign = GetParam().wall == Wall::cap ? -1.0 : 1.0;
   const double expected = sign * 2.5 * kMu * impulse_factor_ * kNormalSpeed / r;
+  if (!GetParam().rotation) {
+    EXPECT_EQ(result_.omega[0], Vec3::Zero()) << "no torques: the spin stays exactly zero";
+    return;
+  }
   EXPECT_NEAR(result_.omega[0].y(), expected, 1e-3 * std::abs(expected));  // as for v_t' above
 }
 
@@ -75,7 +88,13 @@ INSTANTIATE_TEST_SUITE_P(Walls, WallObliqueImpact,
                          ::testing::Values(WallObliqueCase{"CapUnclipped", Wall::cap, false},
                                            WallObliqueCase{"CapClipped", Wall::cap, true},
                                            WallObliqueCase{"MantleUnclipped", Wall::mantle, false},
-                                           WallObliqueCase{"MantleClipped", Wall::mantle, true}),
+                                           WallObliqueCase{"MantleClipped", Wall::mantle, true},
+                                           WallObliqueCase{"CapViscous", Wall::cap, false, WallFriction::viscous},
+                                           WallObliqueCase{"MantleViscous", Wall::mantle, false, WallFriction::viscous},
+                                           WallObliqueCase{"CapViscousWithoutRotation", Wall::cap, false,
+                                                           WallFriction::viscous, false},
+                                           WallObliqueCase{"MantleSpringWithoutRotation", Wall::mantle, false,
+                                                           WallFriction::spring, false}),
                          [](const auto& info) { return std::string(info.param.name); });
 
 // Particle-particle: viscous gamma_s |v_slip| capped by mu |F_n|. gamma_s = 5 gamma_n makes the
