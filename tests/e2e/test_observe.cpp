@@ -18,6 +18,7 @@
 #include "observations.h"
 #include "process.h"
 #include "snapshot.h"
+#include "tiny_drum.h"
 
 using namespace segwave;
 namespace fs = std::filesystem;
@@ -26,14 +27,9 @@ namespace {
 
 // A tiny drum whose middle slice [-2, 2] mm straddles the interface: both species in it at t = 0.
 SimulationParams tiny_drum() {
-  SimulationParams p;
-  p.drum.radius = 0.010;
-  p.drum.length = 0.020;
-  p.scene.n_total = 0;
+  SimulationParams p = e2e::tiny_drum();
   p.scene.species[kSmall].density = 0.5 * p.scene.species[kLarge].density;
-  p.scene.settle_speed_fraction = 0.03;
   p.scene.seed = 17;
-  p.observe.sample_interval = 0.005;
   p.observe.segregation.slice_width = 0.004;
   p.observe.segregation.min_species_count = 1;
   return p;
