@@ -132,6 +132,15 @@ TEST(AxesJson, WritesNamesInOrderWithRoundTripNumbers) {
             "{\"numerics.stiffness_scale\":0.1,\"drum.omega\":1.5}");
 }
 
+// Flag and name axes (docs/sweep-files.md): JSON booleans and strings, so json_extract gives
+// 0 / 1 and the name.
+TEST(AxesJson, WritesFlagsAsBooleansAndNamesAsStrings) {
+  EXPECT_EQ(axes_json({{"contact.rotation", AxisValue(false)},
+                       {"numerics.integrator", AxisValue(std::string("predictor_verlet"))},
+                       {"numerics.steps_per_contact", AxisValue(10.0)}}),
+            "{\"contact.rotation\":false,\"numerics.integrator\":\"predictor_verlet\",\"numerics.steps_per_contact\":10}");
+}
+
 TEST(RunStatusNames, RoundTripAndRejectUnknownNames) {
   for (const RunStatus s :
        {RunStatus::pending, RunStatus::running, RunStatus::done, RunStatus::failed, RunStatus::interrupted})
