@@ -108,6 +108,14 @@ PRAGMA application_id = 1397184342;
     R"sql(
 ALTER TABLE summary ADD COLUMN front_high_arrival_time REAL;
 )sql",
+    // v3: the writer's build flags and threads, and the settling share of the wall time, from the
+    // run's newest checkpoint (wall_seconds, engine_version, git_commit and host are now the
+    // writer's too, not the ingesting process's).
+    R"sql(
+ALTER TABLE runs ADD COLUMN build_flags TEXT;
+ALTER TABLE runs ADD COLUMN threads INTEGER;
+ALTER TABLE runs ADD COLUMN settle_wall_seconds REAL;
+)sql",
 };
 constexpr int kKnownVersion = static_cast<int>(sizeof kMigrations / sizeof kMigrations[0]);
 static_assert(kKnownVersion == Database::kSchemaVersion, "one migration per schema version");
@@ -324,10 +332,15 @@ std::string placeholders(int first, int count) {
   return out;
 }
 
-constexpr const char* kRunColumns =
-    "r.key, r.density_ratio, r.replica, r.seed, r.axes, r.params_text, r.status, r.error, r.step, r.total_steps, "
-    "r.time, r.duration, r.particle_steps_per_s, r.wall_seconds, r.engine_version, r.git_commit, r.host, "
-    "r.updated_at";
+// The runs columns read back; those a schema before v3 lacks read as NULL.
+std::string run_columns(sqlite3* db, const fs::path& path) {
+  const std::set<std::string> have = table_columns(db, "runs", path);
+  return "r.key, r.density_ratio, r.replica, r.seed, r.axes, r.params_text, r.status, r.error, r.step, "
+         "r.total_steps, r.time, r.duration, r.particle_steps_per_s, r.wall_seconds, r.engine_version, r.git_commit, "
+         "r.host, r.updated_at, " +
+         column_or_null(have, "r", "build_flags") + ", " + column_or_null(have, "r", "threads") + ", " +
+         column_or_null(have, "r", "settle_wall_seconds");
+}
 
 RunRow read_run(const Statement& s) {
   RunRow r;
@@ -349,6 +362,9 @@ RunRow read_run(const Statement& s) {
   r.git_commit = s.text(15);
   r.host = s.text(16);
   r.updated_at = s.text(17);
+  r.build_flags = s.text(18);
+  r.threads = s.integer(19);
+  r.settle_wall_seconds = s.real(20);
   return r;
 }
 
@@ -501,16 +517,17 @@ void Database::write_run_row(const RunRow& r) {
   Statement s(db_,
               (std::string("INSERT INTO runs (key, density_ratio, replica, seed, axes, params_text, status, error, "
                            "step, total_steps, time, duration, particle_steps_per_s, wall_seconds, engine_version, "
-                           "git_commit, host, updated_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, "
-                           "?13, ?14, ?15, ?16, ?17, COALESCE(?18, ") +
+                           "git_commit, host, build_flags, threads, settle_wall_seconds, updated_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, "
+                           "?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?19, ?20, ?21, COALESCE(?18, ") +
                kNow +
                ")) ON CONFLICT (key) DO UPDATE SET density_ratio = excluded.density_ratio, replica = "
                "excluded.replica, seed = excluded.seed, axes = excluded.axes, params_text = excluded.params_text, "
                "status = excluded.status, error = excluded.error, step = excluded.step, total_steps = "
                "excluded.total_steps, time = excluded.time, duration = excluded.duration, particle_steps_per_s = "
                "excluded.particle_steps_per_s, wall_seconds = excluded.wall_seconds, engine_version = "
-               "excluded.engine_version, git_commit = excluded.git_commit, host = excluded.host, updated_at = "
-               "excluded.updated_at")
+               "excluded.engine_version, git_commit = excluded.git_commit, host = excluded.host, build_flags = "
+               "excluded.build_flags, threads = excluded.threads, settle_wall_seconds = excluded.settle_wall_seconds, "
+               "updated_at = excluded.updated_at")
                   .c_str(),
               path_);
   s.bind(1, r.key)
@@ -530,7 +547,10 @@ void Database::write_run_row(const RunRow& r) {
       .bind_text_or_null(15, r.engine_version)
       .bind_text_or_null(16, r.git_commit)
       .bind_text_or_null(17, r.host)
-      .bind_text_or_null(18, r.updated_at);
+      .bind_text_or_null(18, r.updated_at)
+      .bind_text_or_null(19, r.build_flags);
+  if (r.threads > 0) s.bind(20, r.threads);  // unbound: NULL (not recorded)
+  s.bind(21, r.settle_wall_seconds);
   try {
     s.run();
   } catch (const DatabaseError& e) {
@@ -636,7 +656,7 @@ std::optional<StudyRow> Database::study() const {
 
 std::vector<RunRow> Database::runs(const RunKeys& keys) const {
   Statement s(db_,
-              (std::string("SELECT ") + kRunColumns + " FROM runs r WHERE " + keys_clause("r.key", 1) +
+              ("SELECT " + run_columns(db_, path_) + " FROM runs r WHERE " + keys_clause("r.key", 1) +
                " ORDER BY r.density_ratio, r.replica, r.key")
                   .c_str(),
               path_);
@@ -647,7 +667,7 @@ std::vector<RunRow> Database::runs(const RunKeys& keys) const {
 }
 
 std::optional<RunRow> Database::run(const std::string& key) const {
-  Statement s(db_, (std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.key = ?1").c_str(), path_);
+  Statement s(db_, ("SELECT " + run_columns(db_, path_) + " FROM runs r WHERE r.key = ?1").c_str(), path_);
   s.bind(1, key);
   if (!s.step()) return std::nullopt;
   return read_run(s);

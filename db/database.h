@@ -42,7 +42,7 @@ using RunKeys = std::optional<std::vector<std::string>>;
 // std::optional or std::unique_ptr to open it late.
 class Database {
  public:
-  static constexpr int kSchemaVersion = 2;
+  static constexpr int kSchemaVersion = 3;
   static constexpr const char* kFileName = "results.sqlite";
   static constexpr std::chrono::milliseconds kBusyTimeout{10000};
 

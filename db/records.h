@@ -43,10 +43,15 @@ struct RunRow {
   double time = 0.0;               // simulated time reached [s]
   double duration = 0.0;           // simulated time of the whole run [s]
   double particle_steps_per_s = kNull;
-  double wall_seconds = kNull;     // wall-clock time spent on the run so far [s]
+  // Provenance and cost, from the run's newest checkpoint: the process that wrote it, and the
+  // wall time of every worker process of the run up to it.
+  double wall_seconds = kNull;         // wall-clock time spent on the run so far [s], settling included
+  double settle_wall_seconds = kNull;  // of which placement and settling [s]
   std::string engine_version;
   std::string git_commit;
+  std::string build_flags;
   std::string host;
+  int64_t threads = 0;                 // OpenMP threads of the writer (0 = not recorded)
   std::string updated_at;          // UTC ISO 8601; empty: the database sets the current time
 };
 

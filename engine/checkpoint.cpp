@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -63,6 +64,7 @@ struct Header {
   int32_t format_version = kCheckpointFormatVersion;
   std::string params_hash, engine_version, git_commit, build_flags;
   std::string params_text;
+  RunCost cost;
   int64_t element_step[5] = {};  // H5MD step/time next to each /particles/all/*/value
   double element_time[5] = {};
   // Per observable of the registry: its dataset, its unit (nullptr = none), and for a per-slice
@@ -92,12 +94,16 @@ void visit_layout(V& v, S& s, H& h) {
   v.attribute("/segwave", "engine_version", h.engine_version);
   v.attribute("/segwave", "git_commit", h.git_commit);
   v.attribute("/segwave", "build_flags", h.build_flags);
+  v.attribute("/segwave", "host", h.cost.host);
   v.text("/segwave/params", h.params_text);
   v.scalar("/segwave/step", s.step, nullptr);
   v.scalar("/segwave/time", s.time, "s");
   v.scalar("/segwave/drum_angle", s.drum_angle, "rad");
   v.scalar("/segwave/neighbor_builds", s.neighbor_builds, nullptr);
   v.scalar("/segwave/rng_state", s.rng_state, nullptr);
+  v.scalar("/segwave/threads", h.cost.threads, nullptr);
+  v.scalar("/segwave/wall_seconds", h.cost.wall_seconds, "s");
+  v.scalar("/segwave/settle_wall_seconds", h.cost.settle_wall_seconds, "s");
 
   v.column("/particles/all/id/value", s.id, nullptr);
   v.column("/particles/all/species/value", s.species, nullptr);
@@ -540,7 +546,7 @@ std::vector<std::pair<int64_t, fs::path>> checkpoints_in(const fs::path& dir) {
 
 // ---------------------------------------------------------------- public API
 
-void write_checkpoint(const fs::path& path, const SimulationState& state) {
+void write_checkpoint(const fs::path& path, const SimulationState& state, const RunCost& cost) {
   const std::string problem = inconsistency(state);
   if (!problem.empty()) throw CheckpointError(prefix(path) + "cannot write an inconsistent state: " + problem);
   QuietHdf5 quiet;
@@ -551,6 +557,7 @@ void write_checkpoint(const fs::path& path, const SimulationState& state) {
   h.engine_version = engine_version();
   h.git_commit = engine_git_commit();
   h.build_flags = engine_build_flags();
+  h.cost = cost;
   std::fill(std::begin(h.element_step), std::end(h.element_step), state.step);
   std::fill(std::begin(h.element_time), std::end(h.element_time), state.time);
   for (std::size_t i = 0; i < kObservableCount; ++i) {
@@ -655,7 +662,11 @@ SimulationState read_checkpoint(const fs::path& path, const std::optional<std::s
   if (expected_params_hash && *expected_params_hash != h.params_hash)
     throw CheckpointMismatch(prefix(path) + "belongs to another run: its parameter hash is " + h.params_hash +
                              ", this run's is " + *expected_params_hash);
-  if (info) *info = {h.engine_version, h.git_commit, h.build_flags, h.params_hash};
+  if (!(h.cost.threads >= 0) || !(h.cost.wall_seconds >= 0) || !std::isfinite(h.cost.wall_seconds) ||
+      !(h.cost.settle_wall_seconds >= 0) || !(h.cost.settle_wall_seconds <= h.cost.wall_seconds))
+    r.fail("the run's cost (/segwave/threads, wall_seconds, settle_wall_seconds) is not threads >= 0, "
+           "0 <= settle_wall_seconds <= wall_seconds < infinity");
+  if (info) *info = {h.engine_version, h.git_commit, h.build_flags, h.params_hash, h.cost};
   return s;
 }
 
@@ -664,14 +675,14 @@ CheckpointStore::CheckpointStore(fs::path dir, int keep) : dir_(std::move(dir)),
     throw std::invalid_argument("CheckpointStore: keep = " + std::to_string(keep_) + " must be at least 1");
 }
 
-fs::path CheckpointStore::write(const SimulationState& state) {
+fs::path CheckpointStore::write(const SimulationState& state, const RunCost& cost) {
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (ec) throw CheckpointError("checkpoint directory " + dir_.string() + ": cannot create it: " + ec.message());
   char name[64];
   std::snprintf(name, sizeof name, "checkpoint-%012lld.h5", static_cast<long long>(state.step));
   const fs::path path = dir_ / name;
-  write_checkpoint(path, state);
+  write_checkpoint(path, state, cost);
 
   // The new file is in place: now tidy up. Checkpoints of later steps are left from a state
   // this run no longer follows (damaged ones load_newest skipped): the new one supersedes them.

@@ -14,7 +14,7 @@
 
 namespace segwave {
 
-inline constexpr int kCheckpointFormatVersion = 2;  // 2: the observable registry's /observables
+inline constexpr int kCheckpointFormatVersion = 3;  // 2: the observable registry's /observables; 3: the run's cost
 
 // A file that is not a readable, intact segwave checkpoint: missing, truncated, not HDF5,
 // a checksum mismatch, a missing dataset. The message names the file and what is wrong.
@@ -33,11 +33,22 @@ class CheckpointMismatch : public std::runtime_error {
 // Writes `state` to `path` atomically: a temporary file in the same directory, flushed and
 // fsynced, renamed into place, then the directory fsynced. A crash at any moment leaves
 // either the old file or the complete new one. Throws CheckpointError on I/O failure.
-void write_checkpoint(const std::filesystem::path& path, const SimulationState& state);
+// Who wrote a checkpoint and what the run had cost when it was written. Not part of the state:
+// nothing of the physics depends on it, so a resumed run keeps its bits whatever it holds.
+struct RunCost {
+  std::string host;                 // host name of the process that wrote the checkpoint
+  int64_t threads = 0;              // its OpenMP threads (0 = not recorded)
+  double wall_seconds = 0;          // wall-clock seconds of every worker process of the run so far,
+                                    // placement and settling included (waiting for the run lock not)
+  double settle_wall_seconds = 0;   // of which placement and settling
+};
 
-// What a checkpoint records about the engine that wrote it.
+void write_checkpoint(const std::filesystem::path& path, const SimulationState& state, const RunCost& cost = {});
+
+// What a checkpoint records about the engine that wrote it, and the run's cost up to it.
 struct CheckpointInfo {
   std::string engine_version, git_commit, build_flags, params_hash;
+  RunCost cost;
 };
 
 // Reads and verifies (format version, checksum over the restart data). If
@@ -53,7 +64,7 @@ class CheckpointStore {
   explicit CheckpointStore(std::filesystem::path dir, int keep = 3);
 
   // Writes checkpoint-<step>.h5 for the state, then deletes all but the newest `keep`.
-  std::filesystem::path write(const SimulationState& state);
+  std::filesystem::path write(const SimulationState& state, const RunCost& cost = {});
 
   // The newest checkpoint that reads and verifies; damaged newer ones are reported in
   // `warnings` (name and reason) and skipped; a mismatching one (another run) throws

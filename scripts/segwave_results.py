@@ -6,7 +6,7 @@ import sqlite3
 import sys
 
 APPLICATION_ID = 0x53475756  # "SGWV", set by db/database.cpp
-SCHEMA_VERSION = 2  # reads schema 1 too: the columns it lacks are then missing (see has_column)
+SCHEMA_VERSION = 3  # reads schemas 1 and 2 too: the columns it lacks are then missing (see has_column)
 
 
 def fail(message):

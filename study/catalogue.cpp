@@ -17,11 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string host_name() {
-  char buf[256] = {};
-  return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");
-}
-
 db::PlateauWindow window_of(const Sweep& sweep) { return {sweep.run.plateau_start, sweep.run.plateau_end}; }
 
 std::vector<std::string> keys_of(const Sweep& sweep) {
@@ -104,10 +99,23 @@ db::RunRow Catalogue::row(std::size_t k, const RunDirStatus& dir) const {
     r.step = dir.newest->step;
     r.time = dir.newest->time;
   }
-  if (const auto progress = read_progress(run_dir(k))) r.particle_steps_per_s = progress->particle_steps_per_s;
-  r.engine_version = engine_version();
-  r.git_commit = engine_git_commit();
-  r.host = host_name();
+  if (dir.newest) {
+    // The writer's provenance and the run's cost, from its newest checkpoint (not this process's).
+    const CheckpointInfo& w = dir.newest_info;
+    r.engine_version = w.engine_version;
+    r.git_commit = w.git_commit;
+    r.build_flags = w.build_flags;
+    r.host = w.cost.host;
+    r.threads = w.cost.threads;
+    r.wall_seconds = w.cost.wall_seconds;
+    r.settle_wall_seconds = w.cost.settle_wall_seconds;
+    const double rotating_wall = w.cost.wall_seconds - w.cost.settle_wall_seconds;
+    if (dir.newest->step > 0 && rotating_wall > 0)
+      r.particle_steps_per_s = static_cast<double>(dir.newest->step) * static_cast<double>(dir.newest->size()) / rotating_wall;
+  }
+  // A run between checkpoints: the live speed of its worker.
+  if (!std::isfinite(r.particle_steps_per_s))
+    if (const auto progress = read_progress(run_dir(k))) r.particle_steps_per_s = progress->particle_steps_per_s;
   return r;
 }
 

@@ -12,6 +12,7 @@
 
 #include "params.h"
 #include "worker.h"
+#include "checkpoint.h"
 #include "state.h"
 
 namespace segwave {
@@ -66,6 +67,7 @@ void prepare_run_dir(const std::filesystem::path& run_dir, const SimulationParam
 // `duration`, and the failure message recorded by the manager (if any).
 struct RunDirStatus {
   std::optional<SimulationState> newest;
+  CheckpointInfo newest_info;  // who wrote the newest checkpoint, the run's cost up to it
   bool done = false;
   std::string failure;
   int64_t total_steps = 0;

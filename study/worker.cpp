@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <omp.h>
+
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -195,6 +197,17 @@ int run_worker(const JobSpec& job) {
   std::optional<SimulationState> resumed = store.load_newest(hash, warnings, &written_by);
   for (const auto& w : warnings) log.line("warning: " + w);
   if (resumed) check_same_build(hash, written_by, job.allow_version_change, log);
+  // The run's cost: this process's wall time added to what its checkpoint recorded.
+  const RunCost cost_before = resumed ? written_by.cost : RunCost{};
+  double settle_wall = 0;  // this process's placement and settling
+  const auto cost_now = [&] {
+    RunCost c;
+    c.host = who.host;
+    c.threads = job.threads > 0 ? job.threads : omp_get_max_threads();
+    c.wall_seconds = cost_before.wall_seconds + wall();
+    c.settle_wall_seconds = cost_before.settle_wall_seconds + settle_wall;
+    return c;
+  };
   std::optional<Simulation> sim;
   std::optional<SnapshotSchedule> snapshots;
   // Each snapshot refreshes the XDMF. Written before a checkpoint of the same step, so a resumed
@@ -257,9 +270,10 @@ int run_worker(const JobSpec& job) {
     log.line("settled " + std::to_string(sim->state().size()) + " particles in " + fmt("%.4g", rep.time) +
              " s simulated (" + std::to_string(rep.steps) + " steps)");
     snapshots.emplace(o, sim->constants().dt);
+    settle_wall = wall();
     record_sample(*sim);  // t = 0
     if (snapshots->due(0)) snapshot();
-    store.write(sim->state());
+    store.write(sim->state(), cost_now());
   }
   for (const auto& w : sim->warnings()) log.line(w);
 
@@ -290,7 +304,7 @@ int run_worker(const JobSpec& job) {
     write_progress(dir.path(), p);
   };
   const auto checkpoint = [&](const char* why) {
-    const std::filesystem::path file = store.write(sim->state());
+    const std::filesystem::path file = store.write(sim->state(), cost_now());
     last_ckpt_wall = wall();
     log.line(std::string("checkpoint ") + file.filename().string() + " (" + why + ", t = " +
              fmt("%.6g", sim->state().time) + " s)");

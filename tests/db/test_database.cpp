@@ -99,7 +99,7 @@ void ingest(Database& db, double ratio, int64_t replica, int samples = 121) {
 TEST(DatabaseSchema, NewDatabaseHasTheCurrentSchemaVersion) {
   Database db(":memory:");
   EXPECT_EQ(db.schema_version(), Database::kSchemaVersion);
-  EXPECT_EQ(db.schema_version(), 2);
+  EXPECT_EQ(db.schema_version(), 3);
   EXPECT_TRUE(db.runs().empty());
   EXPECT_FALSE(db.study().has_value());
   EXPECT_TRUE(db.query_fig2().empty());
@@ -118,7 +118,7 @@ TEST_F(DatabaseFile, FileCarriesUserVersionAndApplicationIdAndUsesWal) {
   const std::string bytes = read_bytes(file);
   ASSERT_GE(bytes.size(), 100u);
   EXPECT_EQ(bytes.substr(0, 16), std::string("SQLite format 3\0", 16));
-  EXPECT_EQ(header_field(bytes, 60), 2u);            // user_version
+  EXPECT_EQ(header_field(bytes, 60), 3u);            // user_version
   EXPECT_EQ(header_field(bytes, 68), 0x53475756u);   // application_id "SGWV"
   EXPECT_EQ(bytes[18], 2);                           // file format 2 = WAL
   Database again(file);
@@ -141,7 +141,7 @@ TEST_F(DatabaseFile, NewerSchemaIsRefusedAndTheFileIsLeftUntouched) {
       FAIL() << "a schema version 7 database was opened";
     } catch (const DatabaseError& e) {
       const std::string msg = e.what();
-      EXPECT_NE(msg.find("results.sqlite has schema version 7; this segwave understands up to 2: upgrade segwave"),
+      EXPECT_NE(msg.find("results.sqlite has schema version 7; this segwave understands up to 3: upgrade segwave"),
                 std::string::npos)
           << msg;
     }
