@@ -646,12 +646,14 @@ TEST_F(SweepFile, AccuracyChartFilesVaryOneKnobEachAroundTheReference) {
   const Sweep reference = load_sweep(dir / "reference.toml");
   ASSERT_EQ(reference.runs.size(), 6u);  // ratios 0.5 and 2, 3 replicas
   const std::map<std::string, std::set<std::string>> knobs = {
-      {"steps-per-contact.toml", {"numerics.steps_per_contact"}},
-      {"stiffness.toml", {"numerics.steps_per_contact", "numerics.stiffness_scale"}},
-      {"integrator.toml", {"numerics.steps_per_contact", "numerics.integrator"}},
-      {"wall-friction.toml", {"numerics.steps_per_contact", "contact.wall_friction"}},
-      {"rotation.toml", {"numerics.steps_per_contact", "contact.rotation"}},
-      {"clip-attraction.toml", {"numerics.steps_per_contact", "contact.clip_attraction"}},
+      // The reference is predictor Verlet at N = 30; the graded settings are velocity Verlet
+      // (the default integrator) unless their knob is the integrator.
+      {"steps-per-contact.toml", {"numerics.steps_per_contact", "numerics.integrator"}},
+      {"stiffness.toml", {"numerics.steps_per_contact", "numerics.stiffness_scale", "numerics.integrator"}},
+      {"integrator.toml", {"numerics.steps_per_contact"}},
+      {"wall-friction.toml", {"numerics.steps_per_contact", "numerics.integrator", "contact.wall_friction"}},
+      {"rotation.toml", {"numerics.steps_per_contact", "numerics.integrator", "contact.rotation"}},
+      {"clip-attraction.toml", {"numerics.steps_per_contact", "numerics.integrator", "contact.clip_attraction"}},
   };
   std::set<std::string> keys;
   for (const RunSpec& r : reference.runs) keys.insert(r.key);
