@@ -75,6 +75,49 @@ TEST_F(Checkpoint, ThreadCountIsNotStoredAndReadsBackAsZero) {
   EXPECT_EQ(params_hash(r.params), params_hash(s.params));
 }
 
+// The writer's provenance and the run's cost travel with the checkpoint (the database takes them
+// from there, not from whichever process ingests), exactly, and are outside the state: the same
+// state with another cost is the same run.
+TEST_F(Checkpoint, WritersHostThreadsAndWallTimeRoundTripOutsideTheState) {
+  const SimulationState s = small_run_state(40);
+  RunCost cost;
+  cost.host = "node-17.cluster";
+  cost.threads = 3;
+  cost.wall_seconds = 12.5 + 1e-9;
+  cost.settle_wall_seconds = 2.25;
+  write_checkpoint(dir_ / "c.h5", s, cost);
+  CheckpointInfo info;
+  const SimulationState r = read_checkpoint(dir_ / "c.h5", params_hash(s.params), &info);
+  expect_identical(s, r);
+  EXPECT_EQ(info.cost.host, cost.host);
+  EXPECT_EQ(info.cost.threads, 3);
+  EXPECT_EQ(info.cost.wall_seconds, cost.wall_seconds);
+  EXPECT_EQ(info.cost.settle_wall_seconds, cost.settle_wall_seconds);
+  // Without a cost: zeros and an empty host, not garbage.
+  write_checkpoint(dir_ / "d.h5", s);
+  read_checkpoint(dir_ / "d.h5", std::nullopt, &info);
+  EXPECT_EQ(info.cost.host, "");
+  EXPECT_EQ(info.cost.threads, 0);
+  EXPECT_EQ(info.cost.wall_seconds, 0.0);
+}
+
+TEST_F(Checkpoint, ACostThatCannotBeIsACheckpointError) {
+  const SimulationState s = small_run_state(40);
+  for (const RunCost& bad : {RunCost{"h", -1, 1.0, 0.5}, RunCost{"h", 1, -1.0, 0.0}, RunCost{"h", 1, 1.0, 2.0},
+                            RunCost{"h", 1, std::numeric_limits<double>::infinity(), 0.0},
+                            RunCost{"h", 1, std::nan(""), 0.0}}) {
+    write_checkpoint(dir_ / "c.h5", s, bad);
+    try {
+      read_checkpoint(dir_ / "c.h5");
+      ADD_FAILURE() << "a cost of threads " << bad.threads << ", wall " << bad.wall_seconds << ", settling "
+                    << bad.settle_wall_seconds << " was read";
+    } catch (const CheckpointError& e) {
+      EXPECT_TRUE(message_has(e, "c.h5")) << e.what();
+      EXPECT_TRUE(message_has(e, "settle_wall_seconds <= wall_seconds")) << e.what();
+    }
+  }
+}
+
 TEST_F(Checkpoint, WriteLeavesNoTemporaryFileBehind) {
   write_checkpoint(dir_ / "c.h5", small_run_state(40));
   std::vector<std::string> names;

@@ -1,7 +1,7 @@
 // as_other_build IN OUT: rewrites checkpoint IN as OUT as if another build of segwave had written
-// it (another git commit and build flags; the state itself unchanged), for the tests of the
-// resume check. This program defines the engine's version functions itself, so the linker
-// never takes engine/version.cpp out of the engine library.
+// it (another git commit and build flags; the state, the run's cost and the host unchanged), for
+// the tests of the resume check and of provenance. This program defines the engine's version
+// functions itself, so the linker never takes engine/version.cpp out of the engine library.
 #include <cstdio>
 #include <exception>
 
@@ -20,7 +20,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    segwave::write_checkpoint(argv[2], segwave::read_checkpoint(argv[1]));
+    segwave::CheckpointInfo info;
+    const segwave::SimulationState state = segwave::read_checkpoint(argv[1], std::nullopt, &info);
+    segwave::write_checkpoint(argv[2], state, info.cost);  // the run's cost and writer host kept
   } catch (const std::exception& e) {
     std::fprintf(stderr, "as_other_build: %s\n", e.what());
     return 1;

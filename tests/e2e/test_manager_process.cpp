@@ -13,11 +13,13 @@
 #include <thread>
 
 #include "checkpoint.h"
+#include "database.h"
 #include "process.h"
 #include "progress.h"
 #include "run_dir.h"
 #include "study_helpers.h"
 #include "sweep.h"
+#include "version.h"
 
 using namespace segwave;
 using namespace segwave::e2e;
@@ -271,11 +273,72 @@ TEST(WorkerBuild, ACheckpointOfAnotherBuildIsRefusedUnlessAllowedAndThenContinue
   EXPECT_NE(refused.find("build flags \"Release -O0 -DOTHER_BUILD\""), std::string::npos) << refused;
   EXPECT_NE(refused.find("--allow-version-change"), std::string::npos) << refused;
   EXPECT_EQ(CheckpointStore(run).list(), std::vector<fs::path>{resume_from}) << "the refused worker wrote something";
+  CheckpointInfo before;
+  read_checkpoint(resume_from, std::nullopt, &before);
   std::vector<std::string> allowed = worker;
   allowed.push_back("--allow-version-change");
   ASSERT_EQ(wait_exit(spawn(allowed, (d / "worker.out").string())), 0) << slurp_file(d / "worker.out");
+  // The run's cost adds the resumed process's wall time to what the checkpoint recorded; a
+  // resumed run does not settle again.
+  CheckpointInfo after;
+  read_checkpoint(CheckpointStore(run).list().back(), std::nullopt, &after);
+  EXPECT_GT(before.cost.wall_seconds, 0.0);
+  EXPECT_GT(after.cost.wall_seconds, before.cost.wall_seconds);
+  EXPECT_EQ(after.cost.settle_wall_seconds, before.cost.settle_wall_seconds);
+  EXPECT_EQ(after.git_commit, engine_git_commit());
   EXPECT_NE(slurp_file(run / kLogFile).find("resuming anyway (--allow-version-change)"), std::string::npos);
   // The state itself was never changed: the run ends as the reference's did.
   ASSERT_EQ(study(d, {"reindex", (d / "tiny.toml").string()}), 0) << slurp_file(d / "study.out");
   EXPECT_EQ(all_queries(d), r.queries);
+}
+
+// The database records who wrote each run and what it cost, from the run's own checkpoint: a
+// reindex by another process (another build, later, elsewhere) must not relabel the runs.
+TEST(WorkerBuild, TheDatabaseRecordsEachRunsWriterAndCostFromItsCheckpointNotTheIngester) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("provenance");
+  fs::copy(r.dir / "tiny-results", d / "tiny-results", fs::copy_options::recursive);
+  const Sweep sweep = load_sweep(d / "tiny.toml");
+  char host[256] = {};
+  ASSERT_EQ(gethostname(host, sizeof host - 1), 0);
+  const auto rows = [&] { return db::Database(sweep.output_dir / "results.sqlite", db::OpenMode::read_only).runs(); };
+  std::vector<db::RunRow> first = rows();
+  ASSERT_EQ(first.size(), sweep.runs.size());
+  for (const db::RunRow& row : first) {
+    SCOPED_TRACE(row.key);
+    EXPECT_EQ(row.git_commit, engine_git_commit());
+    EXPECT_EQ(row.build_flags, engine_build_flags());
+    EXPECT_EQ(row.host, host);
+    EXPECT_EQ(row.threads, 1);  // tiny.toml: threads = 1
+    EXPECT_GT(row.settle_wall_seconds, 0.0);
+    EXPECT_GT(row.wall_seconds, row.settle_wall_seconds);
+    // particle-steps/s of the rotating phase, from the same checkpoint: steps x particles over
+    // the wall time less settling (to rounding).
+    const fs::path run = sweep.output_dir / "runs" / row.key;
+    const SimulationState s = read_checkpoint(CheckpointStore(run).list().back());
+    const double expected = static_cast<double>(s.step) * static_cast<double>(s.size()) /
+                            (row.wall_seconds - row.settle_wall_seconds);
+    EXPECT_NEAR(row.particle_steps_per_s, expected, 1e-9 * expected);
+  }
+  // One run's checkpoints rewritten as another build's (cost and host kept); reindex.
+  const fs::path run0 = sweep.output_dir / "runs" / sweep.runs.front().key;
+  for (const fs::path& f : CheckpointStore(run0).list()) {
+    ASSERT_EQ(wait_exit(spawn({SEGWAVE_AS_OTHER_BUILD, f.string(), (d / "other.h5").string()},
+                              (d / "as_other_build.out").string())),
+              0)
+        << slurp_file(d / "as_other_build.out");
+    fs::rename(d / "other.h5", f);
+  }
+  ASSERT_EQ(study(d, {"reindex", (d / "tiny.toml").string()}), 0) << slurp_file(d / "study.out");
+  const std::vector<db::RunRow> second = rows();
+  ASSERT_EQ(second.size(), first.size());
+  for (std::size_t k = 0; k < second.size(); ++k) {
+    SCOPED_TRACE(second[k].key);
+    const bool rewritten = second[k].key == sweep.runs.front().key;
+    EXPECT_EQ(second[k].git_commit, rewritten ? "0123456789ab-other" : engine_git_commit());
+    EXPECT_EQ(second[k].build_flags, rewritten ? "Release -O0 -DOTHER_BUILD" : engine_build_flags());
+    EXPECT_EQ(second[k].wall_seconds, first[k].wall_seconds) << "the reindex changed the recorded wall time";
+    EXPECT_EQ(second[k].settle_wall_seconds, first[k].settle_wall_seconds);
+    EXPECT_EQ(second[k].host, first[k].host);
+  }
 }
