@@ -9,6 +9,7 @@ add_executable(segwave_verification_tests
   test_wall_history.cpp
   test_predictor.cpp
   test_model_terms.cpp
+  test_force_check.cpp
   test_stability_map.cpp
 )
 target_link_libraries(segwave_verification_tests PRIVATE segwave_engine GTest::gtest_main)
