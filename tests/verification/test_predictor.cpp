@@ -9,6 +9,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -179,6 +181,111 @@ INSTANTIATE_TEST_SUITE_P(
                       SlipCase{"VelocityVerletWithoutRotation", Integrator::velocity_verlet, false, 1.0, 0.16},
                       SlipCase{"PredictorVerletRolling", Integrator::predictor_verlet, true, 2.0, 1.17},
                       SlipCase{"PredictorVerletWithoutRotation", Integrator::predictor_verlet, false, 2.0, 0.087}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+// ---------------------------------------------------------------------------------------------
+// The same law between two spheres of unequal radius and mass (a small sphere of twice the
+// large one's density on a large one), below the Coulomb cap (mu_pp = 1e6), with gamma_s =
+// gamma_n / 2. With the contact normal n fixed, the slip at the contact point
+// s = v_a - v_b - (r_a w_a + r_b w_b) x n changes, under the tangential force F_t on a (and
+// -F_t on b, with the torques -r_a n x F_t and -r_b n x F_t), as
+//   ds/dt = F_t / m_a + F_t / m_b + (r_a^2 / I_a + r_b^2 / I_b) (n x F_t) x n
+//         = -gamma_s s / m_t,   1 / m_t = 1 / m_a + 1 / m_b + r_a^2 / I_a + r_b^2 / I_b,
+// ((n x F_t) x n = F_t for a tangential F_t), so s_out = s_in exp(-lambda t_c), lambda =
+// gamma_s / m_t, while the spheres overlap (t_c of the pair, the unclipped dashpot). With I =
+// 2/5 m r^2 the radii drop out of m_t (= 2/7 m_eff; m_eff without rotation), but not out of
+// the slip: the contact point lies r_a from one centre and r_b from the other, so a slip made
+// of spins of both spheres decays as the closed form only if each radius multiplies its own
+// spin. The slip is given as a relative tangential velocity of the centres and as spins of
+// both spheres (about y and z, each its own), in two tangential directions.
+// The closed form holds for a fixed normal; the normal turns here by the relative tangential
+// displacement over r_a + r_b, which leaks a part of at most delta_max / (r_a + r_b) (1e-6) of
+// the normal velocity into the slip. The speeds are kept low (1e-4 m/s normal) for that:
+// measured, a ten times lower normal speed moves the smallest errors below, predictor Verlet's
+// at N = 200, by 4e-8 of 2.0e-6 (without rotation) and 2e-7 of 2.7e-5 (rolling), the others
+// by less than 0.1 %.
+double pair_slip_error(Integrator integrator, bool rotation, double steps_per_contact) {
+  SimulationParams p = isolated_params();
+  p.numerics.integrator = integrator;
+  p.contact.rotation = rotation;
+  p.contact.mu_pp = 1e6;
+  p.contact.gamma_s_ratio = 0.5;  // not 1, so that gamma_s and gamma_n cannot stand in for each other
+  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
+  const int a = kSmall, b = kLarge;
+  const double m_a = sphere_mass(p, a), m_b = sphere_mass(p, b);
+  const double r_a = sphere_radius(p, a), r_b = sphere_radius(p, b);
+  const double m_eff = effective_mass(m_a, m_b);
+  const double e = p.contact.restitution_pp;
+  const double t_c = contact_time(p.contact.k_n, m_eff, e);
+  const double gamma_s = p.contact.gamma_s_ratio * normal_damping(p.contact.k_n, m_eff, e);
+  const double i_a = 0.4 * m_a * r_a * r_a, i_b = 0.4 * m_b * r_b * r_b;
+  const double inv_m_t = 1.0 / m_a + 1.0 / m_b + (rotation ? r_a * r_a / i_a + r_b * r_b / i_b : 0.0);
+  const double decay = std::exp(-gamma_s * inv_m_t * t_c);
+  const double dt = t_c / steps_per_contact;
+  p.numerics.dt = dt;
+  // Centre-of-mass frame: a at -x moving +x, b at +x moving -x; first overlap half a step after
+  // the third step boundary. Relative tangential velocity (0, 4, -3) um/s; spins such that
+  // r |w| is of the same size.
+  constexpr double v_n = 1e-4;
+  const double gap0 = v_n * dt * 2.5;
+  const Vec3 v_t(0.0, 4e-6, -3e-6);
+  const Vec3 w_a = rotation ? Vec3(0.0, 2e-6 / r_a, 5e-6 / r_a) : Vec3::Zero();
+  const Vec3 w_b = rotation ? Vec3(0.0, -6e-6 / r_b, 1e-6 / r_b) : Vec3::Zero();
+  const double share_a = m_b / (m_a + m_b), share_b = m_a / (m_a + m_b);
+  const Body body_a{a, Vec3(-r_a - share_a * gap0, 0, 0), Vec3(share_a * v_n, 0, 0) + share_a * v_t, w_a};
+  const Body body_b{b, Vec3(r_b + share_b * gap0, 0, 0), Vec3(-share_b * v_n, 0, 0) - share_b * v_t, w_b};
+  Simulation sim(make_state(p, {body_a, body_b}));
+  // Tangential slip at the contact point, with the normal of the current positions.
+  const auto slip = [&](const SimulationState& s) {
+    const std::size_t ia = index_of(s, 0), ib = index_of(s, 1);
+    const Vec3 nrm = (s.position[ia] - s.position[ib]).normalized();  // from b to a
+    const Vec3 rel = s.velocity[ia] - s.velocity[ib] - (r_a * s.omega[ia] + r_b * s.omega[ib]).cross(nrm);
+    return Vec3(rel - rel.dot(nrm) * nrm);
+  };
+  const auto gap = [&](const SimulationState& s) {
+    return (s.position[index_of(s, 0)] - s.position[index_of(s, 1)]).norm() - r_a - r_b;
+  };
+  const Vec3 slip_in = slip(sim.state());
+  bool touched = false;
+  for (int k = 0; k < 10 * steps_per_contact + 100; ++k) {
+    sim.step(/*omega_on=*/false);
+    const double g = gap(sim.state());
+    touched = touched || g < 0.0;
+    if (touched && g > 0.0) return (slip(sim.state()) - decay * slip_in).norm() / (decay * slip_in.norm());
+  }
+  throw std::runtime_error("pair_slip_error: the contact did not end within the step budget");
+}
+
+class ViscousPairSlip : public ::testing::TestWithParam<SlipCase> {};
+
+// Measured (N = 20 ... 200): velocity Verlet 1.82-1.85 / N (rotation) and 0.149-0.151 / N
+// (none), predictor Verlet 1.06-1.07 / N^2 and 0.080-0.084 / N^2; fitted orders 1.007, 1.006,
+// 1.998 and 2.020. The bounds are the largest coefficient with 5 % to spare. The closed form is
+// exact for the continuous law on a fixed normal, so the error is the integrator's alone (the
+// turn of the normal, above, is far smaller): +-0.1 on the order separates first from second
+// order. A slip made with r_a in the place of r_b, or with gamma_n for gamma_s, decays by
+// another exponent: an error of order one at every N.
+TEST_P(ViscousPairSlip, SlipDecaysAsTheClosedFormWithTheIntegratorsOrder) {
+  const SlipCase& c = GetParam();
+  std::vector<double> error;
+  for (double n : kStepsPerContact) error.push_back(pair_slip_error(c.integrator, c.rotation, n));
+  for (std::size_t i = 0; i < error.size(); ++i)
+    std::printf("[ %s ] N = %g: |slip / closed form - 1| = %.4g (x N^%g = %.4g)\n", c.name, kStepsPerContact[i],
+                error[i], c.order, error[i] * std::pow(kStepsPerContact[i], c.order));
+  const double order = fitted_order(kStepsPerContact, error);
+  std::printf("[ %s ] fitted order %.3f\n", c.name, order);
+  EXPECT_NEAR(order, c.order, 0.1);
+  for (std::size_t i = 0; i < kStepsPerContact.size(); ++i)
+    EXPECT_LT(error[i], c.coefficient / std::pow(kStepsPerContact[i], c.order))
+        << "steps_per_contact " << kStepsPerContact[i];
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Integrators, ViscousPairSlip,
+    ::testing::Values(SlipCase{"VelocityVerletRolling", Integrator::velocity_verlet, true, 1.0, 1.95},
+                      SlipCase{"VelocityVerletWithoutRotation", Integrator::velocity_verlet, false, 1.0, 0.16},
+                      SlipCase{"PredictorVerletRolling", Integrator::predictor_verlet, true, 2.0, 1.12},
+                      SlipCase{"PredictorVerletWithoutRotation", Integrator::predictor_verlet, false, 2.0, 0.088}),
     [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace
