@@ -13,7 +13,7 @@ import argparse
 import math
 
 from segwave_results import fail
-from speed_accuracy import INSIDE_NOISE, analyse
+from speed_accuracy import INSIDE_NOISE, analyse, parse_step_costs
 
 MARKERS = "osD^v<>pP*X"
 
@@ -42,11 +42,16 @@ def main():
     ap.add_argument("--all", action="store_true", help="also the numerics' diagnostics (max_overlap, contacts)")
     ap.add_argument("--exclude", action="append", default=[], help="leave out this metric (or column); repeatable")
     ap.add_argument("--columns", type=int, default=4, help="panels per row (default 4)")
+    ap.add_argument("--cost", default="steps", choices=["steps", "wall"],
+                    help="cost from steps times --step-cost factors (default) or from recorded wall seconds")
+    ap.add_argument("--step-cost", action="append", default=[], metavar="KEY=VALUE=FACTOR",
+                    help="time per step of settings with KEY = VALUE relative to the default; repeatable")
     args = ap.parse_args()
     if args.columns < 1:
         fail(f"--columns = {args.columns}: must be >= 1")
 
-    result = analyse(args.reference, args.databases, args.all, set(args.exclude))
+    result = analyse(args.reference, args.databases, args.all, set(args.exclude), args.cost,
+                     parse_step_costs(args.step_cost))
     settings = [s for s in result["settings"] if not s["reference"]]
     if not settings:
         fail("no setting besides the reference: nothing to chart (are the studies done? see `study status`)")

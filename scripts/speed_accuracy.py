@@ -18,12 +18,19 @@ Diagnostics of the numerics (max_overlap, contacts per particle) are left out un
 Per setting, density ratio and metric: the mean over the replicas and its standard error s/sqrt(n);
 against the reference's, z = (mean - mean_ref) / sqrt(se^2 + se_ref^2). A setting is *inside
 noise* when every |z| <= 2 (z of a metric whose spread is zero on both sides: 0 when the means
-are equal, else infinite). Cost: the mean over the replicas of the summed wall seconds of a
-setting's runs where every run has them, else its steps (total_steps) summed over the ratios; both
-relative to the reference. Binary-collision metrics (head-on, the setting's integrator, N and
+are equal, else infinite). Cost (--cost steps, the default): the setting's steps (total_steps,
+summed over the ratios, mean over the replicas; the chart's settings share one scene, so steps
+are particle-steps up to a constant) times the per-step cost factors given with --step-cost
+KEY=VALUE=FACTOR (measured side by side with `study bench --variant`, e.g.
+numerics.integrator=predictor_verlet=1.05), relative to the reference's. With --cost wall: the
+mean over the replicas of the summed wall seconds of a setting's runs (recorded from their
+checkpoints), where every run has them. Steps are the default because wall seconds on a shared
+host measure its load as much as the setting (runs of one chart measured 7e6 to 2.3e7
+particle-steps/s per core on the same 2-core host, docs/speed-accuracy.md). Binary-collision metrics (head-on, the setting's integrator, N and
 restitution; analytic, no database): the worst-case-over-phase relative errors of e and t_c.
 
 usage: speed_accuracy.py --reference REF.sqlite DB.sqlite [DB.sqlite ...]
+                         [--cost steps|wall] [--step-cost KEY=VALUE=FACTOR ...]
                          [--format table|csv|json] [--long] [--all] [--exclude NAME ...]
 """
 import argparse
@@ -206,7 +213,35 @@ def collision_errors(setting):
 
 # ---------------------------------------------------------------------------------------------
 
-def analyse(reference_path, paths, include_all=False, exclude=()):
+def parse_step_costs(items):
+    """KEY=VALUE=FACTOR strings to {(key, value): factor}; the value as canonical text has it."""
+    out = {}
+    for item in items or ():
+        parts = item.rsplit("=", 1)
+        kv = parts[0].split("=", 1) if len(parts) == 2 else []
+        try:
+            factor = float(parts[1]) if len(parts) == 2 else float("nan")
+        except ValueError:
+            factor = float("nan")
+        if len(kv) != 2 or not kv[0] or not kv[1] or not (factor > 0 and math.isfinite(factor)):
+            fail(f"--step-cost {item!r}: expected KEY=VALUE=FACTOR with a factor > 0 "
+                 "(e.g. numerics.integrator=predictor_verlet=1.05)")
+        out[(kv[0], kv[1])] = factor
+    return out
+
+
+def step_factor(setting, step_costs):
+    f = 1.0
+    for (k, v), factor in step_costs.items():
+        if setting.get(k) == v:
+            f *= factor
+    return f
+
+
+def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="steps", step_costs=None):
+    if cost_basis not in ("steps", "wall"):
+        fail(f"--cost {cost_basis!r}: expected steps or wall")
+    step_costs = step_costs or {}
     ref_runs = load_runs(reference_path, include_all)
     if not ref_runs:
         fail(f"no finished runs in the reference database {reference_path}")
@@ -262,12 +297,14 @@ def analyse(reference_path, paths, include_all=False, exclude=()):
         finite = [abs(r["z"]) for r in rows if not math.isnan(r["z"])]
         worst = max(rows, key=lambda r: -1 if math.isnan(r["z"]) else abs(r["z"]), default=None)
         e_err, t_err = collision_errors(setting)
-        use_wall = not math.isnan(wall) and not math.isnan(ref_wall) and ref_wall > 0
+        use_wall = cost_basis == "wall" and not math.isnan(wall) and not math.isnan(ref_wall) and ref_wall > 0
+        ref_work = ref_steps * step_factor(reference, step_costs)
+        work = steps * step_factor(setting, step_costs)
         settings.append({
             "label": label_of(setting, reference), "reference": sid == ref_id,
             "replicas": len({r["replica"] for r in runs}), "ratios": sorted({r["ratio"] for r in runs}),
-            "cost": (wall / ref_wall) if use_wall else (steps / ref_steps if ref_steps else float("nan")),
-            "cost_basis": "wall seconds" if use_wall else "steps",
+            "cost": (wall / ref_wall) if use_wall else (work / ref_work if ref_work else float("nan")),
+            "cost_basis": "wall seconds" if use_wall else ("steps x step cost" if step_costs else "steps"),
             "wall_seconds": wall, "steps": steps,
             "max_abs_z": max(finite) if finite else float("nan"),
             "beyond_noise": sum(1 for z in finite if z > INSIDE_NOISE), "compared": len(finite),
@@ -291,9 +328,14 @@ def main(argv=None):
     ap.add_argument("--long", action="store_true", help="one row per setting, metric and ratio (csv, table)")
     ap.add_argument("--all", action="store_true", help="also the numerics' diagnostics (max_overlap, contacts)")
     ap.add_argument("--exclude", action="append", default=[], help="leave out this metric (or column); repeatable")
+    ap.add_argument("--cost", default="steps", choices=["steps", "wall"],
+                    help="cost from steps times --step-cost factors (default) or from recorded wall seconds")
+    ap.add_argument("--step-cost", action="append", default=[], metavar="KEY=VALUE=FACTOR",
+                    help="time per step of settings with KEY = VALUE relative to the default; repeatable")
     ap.add_argument("--out", help="write here instead of stdout")
     args = ap.parse_args(argv)
-    result = analyse(args.reference, args.databases, args.all, set(args.exclude))
+    result = analyse(args.reference, args.databases, args.all, set(args.exclude), args.cost,
+                     parse_step_costs(args.step_cost))
     out = io.StringIO()
     if args.format == "json":
         json.dump(result, out, indent=1, default=lambda x: None)

@@ -14,10 +14,20 @@ expect() {  # description, grep pattern, file
 }
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --format csv --out "$work/table.csv"
 # setting,cost,cost_basis,replicas,max_abs_z,inside_noise,worst_metric,...
-expect "the reference comes first, cost 1, inside noise" '^reference,1,wall seconds,3,0,True' "$work/table.csv"
-expect "N = 20 (0.2 standard errors off) is inside noise" '^numerics.steps_per_contact=20,0.2,wall seconds,3,[0-9.e-]*,True,' "$work/table.csv"
-expect "N = 10 (3 standard errors off) is not" '^numerics.steps_per_contact=10,0.1,wall seconds,3,[0-9.e-]*,False,angle_of_repose' "$work/table.csv"
-expect "N = 5 is not, on the angle of repose" '^numerics.steps_per_contact=5,0.05,wall seconds,3,[0-9.e-]*,False,angle_of_repose' "$work/table.csv"
+expect "the reference comes first, cost 1, inside noise" '^reference,1,steps,3,0,True' "$work/table.csv"
+expect "N = 20 (0.2 standard errors off) is inside noise" '^numerics.steps_per_contact=20,0.2,steps,3,[0-9.e-]*,True,' "$work/table.csv"
+expect "N = 10 (3 standard errors off) is not" '^numerics.steps_per_contact=10,0.1,steps,3,[0-9.e-]*,False,angle_of_repose' "$work/table.csv"
+expect "N = 5 is not, on the angle of repose" '^numerics.steps_per_contact=5,0.05,steps,3,[0-9.e-]*,False,angle_of_repose' "$work/table.csv"
+# The cost from the recorded wall seconds, and steps weighted by a per-step cost.
+run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --cost wall --format csv --out "$work/wall.csv"
+expect "--cost wall: the reference's cost 1 from wall seconds" '^reference,1,wall seconds,3,0,True' "$work/wall.csv"
+expect "--cost wall: N = 20" '^numerics.steps_per_contact=20,0.2,wall seconds,3,' "$work/wall.csv"
+run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --step-cost numerics.steps_per_contact=5=3 \
+    --format csv --out "$work/weighted.csv"
+expect "--step-cost: N = 5 costs 3x per step" '^numerics.steps_per_contact=5,0.15,steps x step cost,3,' "$work/weighted.csv"
+expect "--step-cost: N = 10 unchanged" '^numerics.steps_per_contact=10,0.1,steps x step cost,3,' "$work/weighted.csv"
+run 1 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --step-cost numerics.integrator=predictor_verlet
+run 1 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --step-cost numerics.integrator=predictor_verlet=-1
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --format csv --long --out "$work/long.csv"
 expect "the long table has q_mean of both ratios, zero difference" '^numerics.steps_per_contact=5,q_mean@late,0.5,.*,0.0$' "$work/long.csv"
 expect "and the profile halves" 'q\[z<0\]@late' "$work/long.csv"
