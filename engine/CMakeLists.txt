@@ -1,6 +1,7 @@
 add_library(segwave_engine
   checkpoint.cpp
   snapshot.cpp
+  shared_fs.cpp
   params.cpp
   state.cpp
   neighbor.cpp

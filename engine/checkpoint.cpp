@@ -21,6 +21,7 @@
 #include "hash.h"
 #include "observations.h"
 #include "params.h"
+#include "shared_fs.h"
 #include "version.h"
 
 namespace segwave {
@@ -520,15 +521,12 @@ bool checkpoint_step(const std::string& name, int64_t& step) {
   return true;
 }
 
-// checkpoint-<digits>.h5.tmp-<pid> -> pid.
-bool temporary_pid(const std::string& name, long& pid) {
-  const std::size_t at = name.rfind(".tmp-");
+// checkpoint-<digits>.h5.tmp-<host>-<pid> (or, as written before, .tmp-<pid>) -> its writer.
+std::optional<TemporaryOwner> temporary_of(const std::string& name) {
+  const std::size_t at = name.find(".h5.tmp-");
   int64_t step = 0;
-  if (at == std::string::npos || !checkpoint_step(name.substr(0, at), step)) return false;
-  const std::string digits = name.substr(at + 5);
-  if (!all_digits(digits) || digits.size() > 9) return false;
-  pid = std::stol(digits);
-  return true;
+  if (at == std::string::npos || !checkpoint_step(name.substr(0, at + 3), step)) return std::nullopt;
+  return temporary_owner(name.substr(at + 8));
 }
 
 std::vector<std::pair<int64_t, fs::path>> checkpoints_in(const fs::path& dir) {
@@ -571,7 +569,7 @@ void write_checkpoint(const fs::path& path, const SimulationState& state, const 
 
   const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
   fs::path tmp = path;
-  tmp += ".tmp-" + std::to_string(::getpid());
+  tmp += temporary_suffix();
   try {
     {
       Handle fapl = file_access(path);
@@ -696,14 +694,13 @@ fs::path CheckpointStore::write(const SimulationState& state, const RunCost& cos
   });
   const std::size_t keep = static_cast<std::size_t>(keep_);
   for (std::size_t i = 0; i + keep < found.size(); ++i) fs::remove(found[i].second, ignored);
-  // Temporary files of writers that died (a live process's file is left alone).
+  // Temporary files of writers of this host that died (a live process's file is left alone,
+  // and so is another host's: its pid says nothing here, and its writer may be alive there).
   std::vector<fs::path> stale;
   std::error_code walk;
   for (fs::directory_iterator it(dir_, walk), end; !walk && it != end; it.increment(walk)) {
-    long pid = 0;
-    if (!temporary_pid(it->path().filename().string(), pid)) continue;
-    const bool alive = pid == ::getpid() || ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH;
-    if (!alive) stale.push_back(it->path());
+    const std::optional<TemporaryOwner> owner = temporary_of(it->path().filename().string());
+    if (owner && temporary_is_stale(*owner)) stale.push_back(it->path());
   }
   for (const auto& f : stale) fs::remove(f, ignored);
   return path;

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <utility>
 
+#include "shared_fs.h"
 #include "version.h"
 
 namespace segwave {
@@ -44,13 +45,13 @@ void fsync_path(const fs::path& path, int flags, const fs::path& report_as, cons
   hdf5_support::fsync_path<SnapshotError>(path, flags, prefix(report_as), what);
 }
 
-// Writes `write_temporary(tmp)` to <path>.tmp-<pid>, fsyncs it, renames it onto `path` and
+// Writes `write_temporary(tmp)` to <path>.tmp-<host>-<pid>, fsyncs it, renames it onto `path` and
 // fsyncs the directory; removes the temporary file on failure.
 template <typename F>
 void replace_atomically(const fs::path& path, F&& write_temporary) {
   const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
   fs::path tmp = path;
-  tmp += ".tmp-" + std::to_string(::getpid());
+  tmp += temporary_suffix();
   try {
     write_temporary(tmp);
     fsync_path(tmp, O_RDONLY, path, "the new file");

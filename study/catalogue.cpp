@@ -9,6 +9,7 @@
 #include "database.h"
 #include "format.h"
 #include "progress.h"
+#include "shared_fs.h"
 #include "version.h"
 
 namespace segwave {
@@ -190,7 +191,7 @@ std::string Catalogue::query_file(const fs::path& database, const std::string& w
 
 void Catalogue::rebuild(const Sweep& sweep) {
   const fs::path file = db::Database::file_in(sweep.output_dir);
-  const fs::path tmp = file.string() + ".rebuild-" + std::to_string(getpid());
+  const fs::path tmp = file.string() + ".rebuild" + temporary_suffix();
   fs::remove(tmp);
   {
     Catalogue fresh(sweep, /*create=*/true);  // opens the real file only to check its schema

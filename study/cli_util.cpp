@@ -60,6 +60,12 @@ std::string format_g(double v, int digits) {
   return buf;
 }
 
+void add_take_over_option(po::options_description& desc, bool* take_over) {
+  desc.add_options()("take-over", po::bool_switch(take_over),
+                     "output on a network file system: use the study from this host although another host used it "
+                     "last (only when no `study` command runs there any more; docs/cluster.md)");
+}
+
 std::string host_name() {
   char buf[256] = {};
   return gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("?");

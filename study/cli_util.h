@@ -23,6 +23,9 @@ std::string format_double(double v);
 // `digits` significant digits, as %g writes them (for messages and tables).
 std::string format_g(double v, int digits = 6);
 
+// Adds --take-over (check_study_host, study_lock.h) to a command that uses a study's output.
+void add_take_over_option(boost::program_options::options_description& desc, bool* take_over);
+
 // This machine's host name ("?" when unknown).
 std::string host_name();
 

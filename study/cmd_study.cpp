@@ -8,6 +8,7 @@
 #include "database.h"
 #include "manager.h"
 #include "plan.h"
+#include "study_lock.h"
 
 namespace po = boost::program_options;
 
@@ -49,6 +50,7 @@ int cmd_run(const std::vector<std::string>& args) {
       ("wait", po::bool_switch(&o.wait), "slurm: watch the tasks, ingest their results, return when all have ended")
       ("slurm-poll", po::value(&o.slurm.poll_seconds)->default_value(o.slurm.poll_seconds),
        "slurm: with --wait, ask squeue / sacct at most every this many seconds");
+  add_take_over_option(desc, &o.take_over);
   po::variables_map vm;
   const auto pos = positional("sweep");
   if (!parse_options("run", args, desc, vm, &pos)) return 0;
@@ -67,42 +69,49 @@ int cmd_run(const std::vector<std::string>& args) {
 int cmd_plan(const std::vector<std::string>& args) {
   std::string sweep;
   int jobs = 0, threads = 0;
+  bool take_over = false;
   po::options_description desc("plan options");
   desc.add_options()
       ("sweep", po::value(&sweep)->required(), "sweep file (positional)")
       ("jobs,j", po::value(&jobs)->default_value(0), "runs at a time (0 = the sweep's [study] jobs)")
       ("threads,t", po::value(&threads)->default_value(0), "OpenMP threads per run (0 = the sweep's [study] threads)");
+  add_take_over_option(desc, &take_over);
   po::variables_map vm;
   const auto pos = positional("sweep");
   if (!parse_options("plan", args, desc, vm, &pos)) return 0;
   if (jobs < 0) throw UsageError("--jobs = " + std::to_string(jobs) + ": must be >= 0");
   if (threads < 0) throw UsageError("--threads = " + std::to_string(threads) + ": must be >= 0");
-  return study_plan(sweep, threads, jobs);
+  return study_plan(sweep, threads, jobs, take_over);
 }
 
 int cmd_status(const std::vector<std::string>& args) {
   std::string sweep;
+  bool take_over = false;
   po::options_description desc("status options");
   desc.add_options()("sweep", po::value(&sweep)->required(), "sweep file (positional)");
+  add_take_over_option(desc, &take_over);
   po::variables_map vm;
   const auto pos = positional("sweep");
   if (!parse_options("status", args, desc, vm, &pos)) return 0;
-  return study_status(sweep);
+  return study_status(sweep, take_over);
 }
 
 int cmd_reindex(const std::vector<std::string>& args) {
   std::string sweep;
+  bool take_over = false;
   po::options_description desc("reindex options");
   desc.add_options()("sweep", po::value(&sweep)->required(), "sweep file (positional)");
+  add_take_over_option(desc, &take_over);
   po::variables_map vm;
   const auto pos = positional("sweep");
   if (!parse_options("reindex", args, desc, vm, &pos)) return 0;
-  return study_reindex(sweep);
+  return study_reindex(sweep, take_over);
 }
 
 int cmd_query(const std::vector<std::string>& args) {
   std::string what, sweep, format = "table";
   double ratio = 0;
+  bool take_over = false;
   po::options_description desc("query options");
   desc.add_options()
       ("what", po::value(&what)->required(), "fig2 | status | front | profile | samples (positional)")
@@ -110,6 +119,7 @@ int cmd_query(const std::vector<std::string>& args) {
        "sweep file, or a results database: a *.sqlite file or a directory holding results.sqlite (positional)")
       ("ratio", po::value(&ratio), "density ratio (front, profile, samples)")
       ("format", po::value(&format)->default_value(format), "table | csv | json");
+  add_take_over_option(desc, &take_over);
   po::variables_map vm;
   const auto pos = positional("what", "sweep");
   if (!parse_options("query", args, desc, vm, &pos)) return 0;
@@ -123,10 +133,12 @@ int cmd_query(const std::vector<std::string>& args) {
   const std::filesystem::path path(sweep);
   if (std::filesystem::is_directory(path) || path.extension() == ".sqlite") {
     const auto file = std::filesystem::is_directory(path) ? db::Database::file_in(path) : path;
+    std::fputs(check_study_host(file.parent_path().empty() ? "." : file.parent_path(), /*writes=*/false, take_over).c_str(),
+               stderr);
     std::fputs(Catalogue::query_file(file, what, ratio, format).c_str(), stdout);
     return 0;
   }
-  return study_query(sweep, what, ratio, format);
+  return study_query(sweep, what, ratio, format, take_over);
 }
 
 }  // namespace segwave

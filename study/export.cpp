@@ -15,6 +15,7 @@
 #include "checkpoint.h"
 #include "cli_util.h"
 #include "run_dir.h"
+#include "shared_fs.h"
 #include "study_lock.h"
 #include "sweep.h"
 #include "version.h"
@@ -65,8 +66,9 @@ void copy_tree(const fs::path& from, const fs::path& to) {
   }
 }
 
-int study_export(const fs::path& sweep_file, const fs::path& target) {
+int study_export(const fs::path& sweep_file, const fs::path& target, bool take_over) {
   const Sweep sweep = load_sweep(sweep_file);
+  std::fputs(check_study_host(sweep.output_dir, /*writes=*/true, take_over).c_str(), stderr);
   std::error_code ec;
   if (!fs::is_directory(sweep.output_dir / "runs", ec))
     throw std::invalid_argument(sweep.output_dir.string() + ": no run directories to export; run `study run " +
@@ -75,7 +77,7 @@ int study_export(const fs::path& sweep_file, const fs::path& target) {
     throw std::invalid_argument(target.string() + ": exists; an export goes into a new directory");
   const StudyLock lock(sweep.output_dir);
   refuse_if_running(sweep);
-  const fs::path tmp = target.string() + ".tmp-" + std::to_string(getpid());
+  const fs::path tmp = target.string() + temporary_suffix();
   fs::remove_all(tmp);
   fs::create_directories(tmp / "runs");
   std::ostringstream manifest;
@@ -118,7 +120,7 @@ int study_export(const fs::path& sweep_file, const fs::path& target) {
   return 0;
 }
 
-int study_import(const fs::path& sweep_file, const fs::path& source) {
+int study_import(const fs::path& sweep_file, const fs::path& source, bool take_over) {
   const Sweep sweep = load_sweep(sweep_file);
   std::error_code ec;
   std::string manifest;
@@ -172,6 +174,7 @@ int study_import(const fs::path& sweep_file, const fs::path& source) {
   }
 
   Catalogue::prepare_output(sweep);
+  std::fputs(check_study_host(sweep.output_dir, /*writes=*/true, take_over).c_str(), stderr);
   const StudyLock lock(sweep.output_dir);
   refuse_if_running(sweep);
   int taken = 0, kept = 0;
@@ -186,7 +189,7 @@ int study_import(const fs::path& sweep_file, const fs::path& source) {
       continue;
     }
     // Into place atomically: a temporary name in the run directory, then rename.
-    const fs::path tmp = dir / (in.checkpoint.filename().string() + ".import-" + std::to_string(getpid()));
+    const fs::path tmp = dir / (in.checkpoint.filename().string() + ".import" + temporary_suffix());
     fs::copy_file(in.checkpoint, tmp, fs::copy_options::overwrite_existing);
     fs::rename(tmp, dir / in.checkpoint.filename());
     if (!fs::exists(dir / kLogFile, ec) && fs::exists(in.dir / kLogFile, ec)) fs::copy_file(in.dir / kLogFile, dir / kLogFile);
@@ -216,24 +219,28 @@ po::positional_options_description two(const char* a, const char* b) {
 
 int cmd_export(const std::vector<std::string>& args) {
   std::string sweep, dir;
+  bool take_over = false;
   po::options_description desc("export options");
   desc.add_options()("sweep", po::value(&sweep)->required(), "sweep file (positional)")(
       "dir", po::value(&dir)->required(), "a new directory to write the export into (positional)");
+  add_take_over_option(desc, &take_over);
   po::variables_map vm;
   const auto pos = two("sweep", "dir");
   if (!parse_options("export", args, desc, vm, &pos)) return 0;
-  return study_export(sweep, dir);
+  return study_export(sweep, dir, take_over);
 }
 
 int cmd_import(const std::vector<std::string>& args) {
   std::string sweep, dir;
+  bool take_over = false;
   po::options_description desc("import options");
   desc.add_options()("sweep", po::value(&sweep)->required(), "sweep file (positional)")(
       "dir", po::value(&dir)->required(), "a directory written by `study export` (positional)");
+  add_take_over_option(desc, &take_over);
   po::variables_map vm;
   const auto pos = two("sweep", "dir");
   if (!parse_options("import", args, desc, vm, &pos)) return 0;
-  return study_import(sweep, dir);
+  return study_import(sweep, dir, take_over);
 }
 
 }  // namespace segwave

@@ -123,9 +123,11 @@ int run_study(const ManagerOptions& o) {
   slurm_options.threads = threads;
   if (slurm) check_slurm(slurm_options);  // before anything is touched
 
-  // The lock first: a second manager is refused before it touches the database (opening it
-  // could create it, migrate it, or reset the write-ahead log of the one that runs).
+  // The host, then the lock: a manager on another host of a shared file system, or a second
+  // manager, is refused before it touches the database (opening it could create it, migrate it,
+  // or reset the write-ahead log of the one that runs).
   Catalogue::prepare_output(sweep);
+  std::fputs(check_study_host(sweep.output_dir, /*writes=*/true, o.take_over).c_str(), stderr);
   StudyLock lock(sweep.output_dir);
   if (!slurm)
     if (const std::vector<std::string> queued = slurm_queued_tasks(sweep); !queued.empty())
@@ -390,8 +392,9 @@ LiveRun live_run(const Sweep& sweep, std::size_t k, const fs::path& dir, const s
 
 }  // namespace
 
-int study_status(const fs::path& sweep_file) {
+int study_status(const fs::path& sweep_file, bool take_over) {
   const Sweep sweep = load_sweep(sweep_file);
+  std::fputs(check_study_host(sweep.output_dir, /*writes=*/true, take_over).c_str(), stderr);
   const fs::path db_file = sweep.output_dir / "results.sqlite";
   std::error_code ec;
   // Ingest what the run directories say (workers never write the database) unless another
@@ -451,8 +454,9 @@ int study_status(const fs::path& sweep_file) {
   }
   return 0;
 }
-int study_reindex(const fs::path& sweep_file) {
+int study_reindex(const fs::path& sweep_file, bool take_over) {
   const Sweep sweep = load_sweep(sweep_file);
+  std::fputs(check_study_host(sweep.output_dir, /*writes=*/true, take_over).c_str(), stderr);
   StudyLock lock(sweep.output_dir);
   Catalogue::rebuild(sweep);
   std::printf("rebuilt %s from %zu run directories\n", (sweep.output_dir / "results.sqlite").c_str(),
@@ -460,8 +464,10 @@ int study_reindex(const fs::path& sweep_file) {
   return 0;
 }
 
-int study_query(const fs::path& sweep_file, const std::string& what, double ratio, const std::string& format) {
+int study_query(const fs::path& sweep_file, const std::string& what, double ratio, const std::string& format,
+                bool take_over) {
   const Sweep sweep = load_sweep(sweep_file);
+  std::fputs(check_study_host(sweep.output_dir, /*writes=*/false, take_over).c_str(), stderr);
   Catalogue cat(sweep, /*create=*/false);
   std::fputs(cat.query(what, ratio, format).c_str(), stdout);
   return 0;

@@ -19,6 +19,7 @@ struct ManagerOptions {
   std::string executor = "local";    // "local" or "slurm"
   SlurmOptions slurm;                // with executor "slurm" (jobs and threads are set from above)
   bool wait = false;                 // slurm: watch the tasks and ingest until they have ended
+  bool take_over = false;            // output on a network file system used from another host (check_study_host)
 };
 
 // Exit code: 0 all runs done (slurm without --wait: submitted), 1 some failed or stopped from
@@ -27,9 +28,10 @@ struct ManagerOptions {
 int run_study(const ManagerOptions& options);
 
 // `study status`, `study reindex`, `study query ...`: see the command's --help.
-int study_status(const std::filesystem::path& sweep_file);
-int study_reindex(const std::filesystem::path& sweep_file);
+// `take_over`: see check_study_host (study_lock.h).
+int study_status(const std::filesystem::path& sweep_file, bool take_over = false);
+int study_reindex(const std::filesystem::path& sweep_file, bool take_over = false);
 int study_query(const std::filesystem::path& sweep_file, const std::string& what, double ratio,
-                const std::string& format);
+                const std::string& format, bool take_over = false);
 
 }  // namespace segwave

@@ -16,6 +16,7 @@
 #include "run_dir.h"
 #include "scene.h"
 #include "simulation.h"
+#include "study_lock.h"
 #include "sweep.h"
 #include "version.h"
 
@@ -248,8 +249,9 @@ std::string format_plan_summary(const Sweep& sweep, const Plan& plan) {
   return out.str();
 }
 
-int study_plan(const std::string& sweep_file, int threads, int jobs) {
+int study_plan(const std::string& sweep_file, int threads, int jobs, bool take_over) {
   const Sweep sweep = load_sweep(sweep_file);
+  std::fputs(check_study_host(sweep.output_dir, /*writes=*/false, take_over).c_str(), stderr);
   threads = threads > 0 ? threads : std::max(1, sweep.threads);
   jobs = jobs > 0 ? jobs : sweep.jobs;
   std::optional<Catalogue> cat;

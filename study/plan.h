@@ -46,6 +46,6 @@ Plan make_plan(const Sweep& sweep, int threads, int jobs, const Catalogue* catal
 std::string format_plan_table(const Sweep& sweep, const Plan& plan);
 std::string format_plan_summary(const Sweep& sweep, const Plan& plan);
 
-int study_plan(const std::string& sweep_file, int threads, int jobs);
+int study_plan(const std::string& sweep_file, int threads, int jobs, bool take_over = false);
 
 }  // namespace segwave

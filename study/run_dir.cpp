@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "checkpoint.h"
+#include "shared_fs.h"
 #include "simulation.h"
 #include "worker.h"
 
@@ -33,6 +34,10 @@ RunLock::RunLock(const std::filesystem::path& run_dir, const std::function<bool(
     }
     if (errno != EINTR) throw std::runtime_error(path.string() + ": cannot take the run lock");
   }
+  // Who holds it, for a person looking (on a shared file system: on which node): "<pid> on <host>".
+  const std::string holder = std::to_string(getpid()) + " on " + host_tag() + "\n";
+  if (::ftruncate(fd_, 0) == 0 && ::pwrite(fd_, holder.data(), holder.size(), 0) < 0) {
+  }
 }
 
 bool RunLock::held(const std::filesystem::path& run_dir) {
@@ -48,7 +53,7 @@ RunLock::~RunLock() {
 }
 
 void write_file_atomic(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp-" + std::to_string(getpid());
+  const std::filesystem::path tmp = path.string() + temporary_suffix();
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   if (fd < 0) throw std::runtime_error(tmp.string() + ": cannot create file");
   std::size_t done = 0;

@@ -39,7 +39,8 @@ class RunDir {
 
 // Exclusive lock on <run_dir>/worker.lock held by the worker running the run, so that two
 // workers never advance the same run at once; blocks until the previous holder is gone (the
-// kernel drops the lock when a process dies, so it cannot go stale). With `give_up`, waits by
+// kernel drops the lock when a process dies, so it cannot go stale). The file says who holds
+// it ("<pid> on <host>"), for a person looking. With `give_up`, waits by
 // polling (every 50 ms) and stops waiting when it returns true: acquired() is then false.
 class RunLock {
  public:

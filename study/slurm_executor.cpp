@@ -269,7 +269,8 @@ log=$run_dir/worker.log
 newest() { ls "$run_dir" 2>/dev/null | grep -E '^checkpoint-[0-9]{12}\.h5$' | tail -n 1; }
 record_failure() {  # atomically, unless the worker recorded its own
   [ -e "$run_dir/failed.txt" ] && return
-  printf '%s\n' "$1" > "$run_dir/failed.txt.tmp-$$" && mv -f "$run_dir/failed.txt.tmp-$$" "$run_dir/failed.txt"
+  local tmp="$run_dir/failed.txt.tmp-$(hostname)-$$"
+  printf '%s\n' "$1" > "$tmp" && mv -f "$tmp" "$run_dir/failed.txt"
 }
 echo "=== segwave slurm task ${SLURM_ARRAY_JOB_ID}_${task} (job ${SLURM_JOB_ID}, restart ${SLURM_RESTART_COUNT:-0}) on $(hostname) at $(date -u +%Y-%m-%dT%H:%M:%SZ) ===" >> "$log"
 before=$(newest)

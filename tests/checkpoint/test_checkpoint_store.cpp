@@ -10,6 +10,7 @@
 
 #include "checkpoint.h"
 #include "checkpoint_helpers.h"
+#include "shared_fs.h"
 
 using namespace segwave;
 using namespace segwave::checkpoint_test;
@@ -152,8 +153,9 @@ TEST_F(Store, AnotherRunsCheckpointIsRefusedNotSkipped) {
 TEST_F(Store, LeftoverTemporaryFilesAreIgnoredAndCleanedUp) {
   CheckpointStore store(dir_);
   store.write(at_step(100));
-  const fs::path dead = dir_ / ("checkpoint-000000000200.h5.tmp-" + std::to_string(dead_pid()));
-  const fs::path live = dir_ / ("checkpoint-000000000200.h5.tmp-" + std::to_string(::getppid()));
+  const std::string here = host_tag();
+  const fs::path dead = dir_ / ("checkpoint-000000000200.h5.tmp-" + here + "-" + std::to_string(dead_pid()));
+  const fs::path live = dir_ / ("checkpoint-000000000200.h5.tmp-" + here + "-" + std::to_string(::getppid()));
   std::ofstream(dead) << "half a file";
   std::ofstream(live) << "being written by a live process";
   EXPECT_EQ(names(store.list()), std::vector<std::string>{"checkpoint-000000000100.h5"});
@@ -165,6 +167,23 @@ TEST_F(Store, LeftoverTemporaryFilesAreIgnoredAndCleanedUp) {
   store.write(at_step(150));
   EXPECT_FALSE(fs::exists(dead)) << "a dead writer's temporary file is removed by the next write";
   EXPECT_TRUE(fs::exists(live)) << "a live process's temporary file is left alone";
+}
+
+// A run directory on a file system that several hosts share: a temporary file named by another
+// host's process, whose pid means nothing here (a dead pid here may be a live writer there),
+// and one of a writer that did not say its host, are left alone.
+TEST_F(Store, AnotherHostsTemporaryFileIsLeftAlone) {
+  CheckpointStore store(dir_);
+  store.write(at_step(100));
+  const std::string dead = std::to_string(dead_pid());
+  const fs::path other = dir_ / ("checkpoint-000000000200.h5.tmp-" + host_tag() + "x.cluster-" + dead);
+  const fs::path unnamed = dir_ / ("checkpoint-000000000200.h5.tmp-" + dead);
+  std::ofstream(other) << "being written on node-17";
+  std::ofstream(unnamed) << "written by an older segwave, host unknown";
+  store.write(at_step(150));
+  EXPECT_TRUE(fs::exists(other)) << "another host's temporary file was deleted for a pid of this host";
+  EXPECT_TRUE(fs::exists(unnamed));
+  EXPECT_EQ(names(store.list()), (std::vector<std::string>{"checkpoint-000000000100.h5", "checkpoint-000000000150.h5"}));
 }
 
 TEST_F(Store, WritingAfterSkippingADamagedFileSupersedesIt) {
@@ -204,7 +223,8 @@ TEST_F(Store, CrashInTheMiddleOfAWriteKeepsThePreviousCheckpoint) {
   for (const auto& e : fs::directory_iterator(dir_))
     if (e.path().filename().string().find(".tmp-") != std::string::npos)
       leftovers.push_back(e.path().filename().string());
-  ASSERT_EQ(leftovers, std::vector<std::string>{"checkpoint-000000000200.h5.tmp-" + std::to_string(child)})
+  ASSERT_EQ(leftovers,
+            std::vector<std::string>{"checkpoint-000000000200.h5.tmp-" + host_tag() + "-" + std::to_string(child)})
       << "the aborted writer leaves its half-written temporary file";
   EXPECT_GT(fs::file_size(dir_ / leftovers[0]), 0u);
   EXPECT_THROW(read_checkpoint(dir_ / leftovers[0]), CheckpointError) << "half a file is never read as a checkpoint";

@@ -17,6 +17,8 @@
 #include "process.h"
 #include "progress.h"
 #include "run_dir.h"
+#include "shared_fs.h"
+#include "study_lock.h"
 #include "study_helpers.h"
 #include "sweep.h"
 #include "version.h"
@@ -341,4 +343,48 @@ TEST(WorkerBuild, TheDatabaseRecordsEachRunsWriterAndCostFromItsCheckpointNotThe
     EXPECT_EQ(second[k].settle_wall_seconds, first[k].settle_wall_seconds);
     EXPECT_EQ(second[k].host, first[k].host);
   }
+}
+
+TEST(SharedFileSystem, AStudyUsedFromAnotherHostIsRefusedUntilTakenOver) {
+  // The output directory "on NFS" (the test hook stands in for statfs), last used from another
+  // host: every command that would open its database is refused, touching nothing, until one
+  // takes it over.
+  const Reference& r = reference();
+  const fs::path d = study_dir("other-host");
+  fs::copy(r.dir / "tiny-results", d / "tiny-results", fs::copy_options::recursive);
+  const fs::path out = d / "tiny-results";
+  std::ofstream(out / kStudyHostFile) << "login9.cluster\n";
+  const std::string sweep = (d / "tiny.toml").string();
+  const std::vector<std::string> nfs = {"SEGWAVE_TEST_FS_TYPE=0x6969"};
+  const auto command = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), SEGWAVE_STUDY_BINARY);
+    fs::remove(d / "cmd.out");
+    return wait_exit(spawn(args, (d / "cmd.out").string(), nfs));
+  };
+  const std::string database = slurp_file(out / "results.sqlite");
+  const auto db_time = fs::last_write_time(out / "results.sqlite");
+  const bool had_wal = fs::exists(out / "results.sqlite-wal");
+  const std::string wal = slurp_file(out / "results.sqlite-wal");
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"run", sweep}, {"status", sweep}, {"reindex", sweep}, {"query", "fig2", sweep},
+        {"query", "fig2", out.string()}, {"plan", sweep}}) {
+    SCOPED_TRACE(args.front() + " " + args.back());
+    EXPECT_EQ(command(args), 2) << slurp_file(d / "cmd.out");
+    const std::string said = slurp_file(d / "cmd.out");
+    EXPECT_NE(said.find("is on a network file system (nfs), and this study is used from host login9.cluster"),
+              std::string::npos)
+        << said;
+    EXPECT_NE(said.find("--take-over"), std::string::npos) << said;
+  }
+  EXPECT_EQ(slurp_file(out / "results.sqlite"), database);
+  EXPECT_EQ(fs::last_write_time(out / "results.sqlite"), db_time);
+  EXPECT_EQ(fs::exists(out / "results.sqlite-wal"), had_wal);
+  EXPECT_EQ(slurp_file(out / "results.sqlite-wal"), wal);
+  EXPECT_EQ(slurp_file(out / kStudyHostFile), "login9.cluster\n");
+  // Taken over: the same answers as before, and this host from now on.
+  ASSERT_EQ(command({"query", "fig2", sweep, "--format", "csv", "--take-over"}), 0) << slurp_file(d / "cmd.out");
+  EXPECT_NE(slurp_file(d / "cmd.out").find("taken over from host login9.cluster"), std::string::npos);
+  EXPECT_EQ(command({"status", sweep}), 0) << slurp_file(d / "cmd.out");
+  EXPECT_EQ(slurp_file(out / kStudyHostFile), host_tag() + "\n");
+  EXPECT_EQ(all_queries(d), r.queries);
 }
