@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -53,21 +54,32 @@ RunLock::~RunLock() {
 }
 
 void write_file_atomic(const std::filesystem::path& path, const std::string& text) {
+  // Host and pid in the temporary name: two writers never share it, on one host or several.
   const std::filesystem::path tmp = path.string() + temporary_suffix();
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) throw std::runtime_error(tmp.string() + ": cannot create file");
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0)
+    throw std::runtime_error(path.string() + ": cannot create the temporary file " + tmp.string() + ": " +
+                             std::strerror(errno));
+  // Every way out below closes the descriptor once, and on failure removes the temporary file.
+  std::string error;
   std::size_t done = 0;
-  while (done < text.size()) {
+  while (error.empty() && done < text.size()) {
     const ssize_t w = ::write(fd, text.data() + done, text.size() - done);
-    if (w <= 0) {
-      ::close(fd);
-      throw std::runtime_error(tmp.string() + ": write failed");
-    }
-    done += static_cast<std::size_t>(w);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0)
+      error = "cannot write " + tmp.string() + ": " + (w < 0 ? std::strerror(errno) : "nothing written");
+    else
+      done += static_cast<std::size_t>(w);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) throw std::runtime_error(tmp.string() + ": fsync failed");
-  std::filesystem::rename(tmp, path);
-  const int dir = ::open(path.parent_path().empty() ? "." : path.parent_path().c_str(), O_RDONLY | O_DIRECTORY);
+  if (error.empty() && ::fsync(fd) != 0) error = "cannot fsync " + tmp.string() + ": " + std::strerror(errno);
+  if (::close(fd) != 0 && error.empty()) error = "cannot close " + tmp.string() + ": " + std::strerror(errno);
+  if (error.empty() && ::rename(tmp.c_str(), path.c_str()) != 0)
+    error = "cannot rename " + tmp.string() + " into place: " + std::strerror(errno);
+  if (!error.empty()) {
+    ::unlink(tmp.c_str());
+    throw std::runtime_error(path.string() + ": " + error);
+  }
+  const int dir = ::open(path.parent_path().empty() ? "." : path.parent_path().c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dir >= 0) {
     ::fsync(dir);
     ::close(dir);

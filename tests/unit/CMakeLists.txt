@@ -7,6 +7,7 @@ add_executable(segwave_unit_tests
   test_sweep.cpp
   test_progress.cpp
   test_shared_fs.cpp
+  test_run_dir.cpp
   test_job.cpp
 )
 target_link_libraries(segwave_unit_tests PRIVATE segwave_engine segwave_study GTest::gtest_main)
