@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -600,8 +601,15 @@ void write_checkpoint(const fs::path& path, const SimulationState& state, const 
   }
 }
 
+namespace {
+std::atomic<uint64_t> g_files_read{0};
+}  // namespace
+
+uint64_t checkpoint_files_read() { return g_files_read.load(std::memory_order_relaxed); }
+
 SimulationState read_checkpoint(const fs::path& path, const std::optional<std::string>& expected_params_hash,
                                 CheckpointInfo* info) {
+  g_files_read.fetch_add(1, std::memory_order_relaxed);
   std::error_code ec;
   if (!fs::exists(path, ec)) throw CheckpointError(prefix(path) + "no such file");
   if (!fs::is_regular_file(path, ec)) throw CheckpointError(prefix(path) + "not a regular file");

@@ -58,6 +58,10 @@ SimulationState read_checkpoint(const std::filesystem::path& path,
                                 const std::optional<std::string>& expected_params_hash = std::nullopt,
                                 CheckpointInfo* info = nullptr);
 
+// How many times this process has read a checkpoint file (read_checkpoint): lets tests see that
+// an unchanged checkpoint is not read again.
+uint64_t checkpoint_files_read();
+
 // The checkpoints of one run directory: files named checkpoint-<step, 12 digits>.h5.
 class CheckpointStore {
  public:

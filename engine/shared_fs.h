@@ -42,4 +42,15 @@ std::optional<TemporaryOwner> temporary_owner(const std::string& after_tmp);
 // another host, or of an unknown one, is never judged stale.
 bool temporary_is_stale(const TemporaryOwner& owner);
 
+// What tells a file's content apart without reading it: a file rewritten (a new inode, by an
+// atomic rename), grown, truncated or touched gets another stamp. Used to skip re-reading files
+// that have not changed since they were last read.
+struct FileStamp {
+  uint64_t device = 0, inode = 0, size = 0;
+  int64_t mtime_ns = 0;
+  bool operator==(const FileStamp&) const = default;
+};
+// nullopt when the file cannot be stat()ed.
+std::optional<FileStamp> file_stamp(const std::filesystem::path& path);
+
 }  // namespace segwave

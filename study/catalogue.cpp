@@ -29,7 +29,7 @@ std::vector<std::string> keys_of(const Sweep& sweep) {
 }  // namespace
 
 Catalogue::Catalogue(const Sweep& sweep, bool create)
-    : sweep_(sweep), status_(sweep.runs.size(), RunStatus::pending), error_(sweep.runs.size()) {
+    : sweep_(sweep), status_(sweep.runs.size(), RunStatus::pending), error_(sweep.runs.size()), seen_(sweep.runs.size()) {
   const fs::path out = sweep.output_dir;
   const fs::path file = db::Database::file_in(out);
   if (create) {
@@ -75,6 +75,7 @@ void Catalogue::reopen() {
   db_.reset();  // closes the old connection (and its write-ahead log) first
   db_ = std::make_unique<db::Database>(file, db::OpenMode::read_write);
   remember_file();
+  for (auto& s : seen_) s.reset();  // the new file holds none of the observations
   record_study();
   for (std::size_t k = 0; k < sweep_.runs.size(); ++k) ingest(k);
 }
@@ -83,7 +84,7 @@ fs::path Catalogue::run_dir(std::size_t run) const { return sweep_.output_dir / 
 
 void Catalogue::record_study() { db_->upsert_study(sweep_.name, sweep_.file.string(), sweep_.text); }
 
-db::RunRow Catalogue::row(std::size_t k, const RunDirStatus& dir) const {
+db::RunRow Catalogue::row(std::size_t k, const std::optional<Newest>& newest, int64_t total_steps, bool done) const {
   const RunSpec& spec = sweep_.runs[k];
   db::RunRow r;
   r.key = spec.key;
@@ -92,17 +93,15 @@ db::RunRow Catalogue::row(std::size_t k, const RunDirStatus& dir) const {
   r.seed = spec.params.scene.seed;
   r.axes_json = db::axes_json(spec.axes);
   r.params_text = canonical_text(spec.params);
-  r.status = dir.done ? RunStatus::done : status_[k];
+  r.status = done ? RunStatus::done : status_[k];
   r.error = error_[k];
-  r.total_steps = dir.total_steps;
+  r.total_steps = total_steps;
   r.duration = sweep_.run.duration;
-  if (dir.newest) {
-    r.step = dir.newest->step;
-    r.time = dir.newest->time;
-  }
-  if (dir.newest) {
+  if (newest) {
+    r.step = newest->step;
+    r.time = newest->time;
     // The writer's provenance and the run's cost, from its newest checkpoint (not this process's).
-    const CheckpointInfo& w = dir.newest_info;
+    const CheckpointInfo& w = newest->info;
     r.engine_version = w.engine_version;
     r.git_commit = w.git_commit;
     r.build_flags = w.build_flags;
@@ -111,8 +110,8 @@ db::RunRow Catalogue::row(std::size_t k, const RunDirStatus& dir) const {
     r.wall_seconds = w.cost.wall_seconds;
     r.settle_wall_seconds = w.cost.settle_wall_seconds;
     const double rotating_wall = w.cost.wall_seconds - w.cost.settle_wall_seconds;
-    if (dir.newest->step > 0 && rotating_wall > 0)
-      r.particle_steps_per_s = static_cast<double>(dir.newest->step) * static_cast<double>(dir.newest->size()) / rotating_wall;
+    if (newest->step > 0 && rotating_wall > 0)
+      r.particle_steps_per_s = static_cast<double>(newest->step) * static_cast<double>(newest->particles) / rotating_wall;
   }
   // A run between checkpoints: the live speed of its worker.
   if (!std::isfinite(r.particle_steps_per_s))
@@ -120,20 +119,56 @@ db::RunRow Catalogue::row(std::size_t k, const RunDirStatus& dir) const {
   return r;
 }
 
-RunDirStatus Catalogue::ingest(std::size_t k) {
+std::optional<std::vector<std::pair<std::string, FileStamp>>> Catalogue::checkpoint_stamps(std::size_t k) const {
+  std::vector<std::pair<std::string, FileStamp>> out;
+  for (const fs::path& f : CheckpointStore(run_dir(k)).list()) {
+    const std::optional<FileStamp> stamp = file_stamp(f);
+    if (!stamp) return std::nullopt;  // gone while listed: read the directory anew
+    out.emplace_back(f.filename().string(), *stamp);
+  }
+  return out;
+}
+
+Ingested Catalogue::ingest(std::size_t k) {
   const RunSpec& spec = sweep_.runs[k];
-  RunDirStatus dir = inspect_run_dir(run_dir(k), spec.params, sweep_.run.duration);
-  if (!dir.failure.empty() && !dir.done && status_[k] == RunStatus::pending) {
+  // The stamps before the read: a checkpoint that appears during the read changes them next time.
+  const auto stamps = checkpoint_stamps(k);
+  const bool unchanged = stamps && seen_[k] && seen_[k]->files == *stamps;
+  Ingested out;
+  std::optional<Newest> newest;
+  int64_t total_steps = 0;
+  std::optional<ObservationLog> observations;  // set when the checkpoints were read anew
+  if (unchanged) {
+    newest = seen_[k]->newest;
+    out.done = seen_[k]->done;
+    total_steps = run_total_steps(spec.params, sweep_.run.duration);
+    std::error_code ec;
+    if (fs::exists(run_dir(k) / kFailedFile, ec)) out.failure = read_text_file(run_dir(k) / kFailedFile);
+  } else {
+    seen_[k].reset();
+    RunDirStatus dir = inspect_run_dir(run_dir(k), spec.params, sweep_.run.duration);
+    if (dir.newest) {
+      newest = Newest{dir.newest->step, dir.newest->time, dir.newest->size(), dir.newest_info};
+      observations = std::move(dir.newest->observations);
+    }
+    out.done = dir.done;
+    out.failure = dir.failure;
+    total_steps = dir.total_steps;
+  }
+  out.checkpointed = newest.has_value();
+  if (!out.failure.empty() && !out.done && status_[k] == RunStatus::pending) {
     status_[k] = RunStatus::failed;
-    error_[k] = dir.failure;
+    error_[k] = out.failure;
     while (!error_[k].empty() && error_[k].back() == '\n') error_[k].pop_back();
   }
-  if (dir.newest) {
-    db_->ingest_run(row(k, dir), dir.newest->observations, window_of(sweep_));
-  } else {
-    db_->upsert_run(row(k, dir));
-  }
-  return dir;
+  const db::RunRow r = row(k, newest, total_steps, out.done);
+  if (observations)
+    db_->ingest_run(r, *observations, window_of(sweep_));
+  else
+    db_->upsert_run(r);  // no checkpoint, or its observations already ingested
+  // Remembered only once the database holds what was read.
+  if (!unchanged && stamps) seen_[k] = Seen{*stamps, newest, out.done};
+  return out;
 }
 
 void Catalogue::set_status(std::size_t k, RunStatus status, const std::string& error) {
@@ -198,9 +233,9 @@ void Catalogue::rebuild(const Sweep& sweep) {
     fresh.db_ = std::make_unique<db::Database>(tmp, db::OpenMode::read_write);
     fresh.record_study();
     for (std::size_t k = 0; k < sweep.runs.size(); ++k) {
-      const RunDirStatus dir = inspect_run_dir(fresh.run_dir(k), sweep.runs[k].params, sweep.run.duration);
-      fresh.status_[k] = dir.newest ? RunStatus::interrupted : RunStatus::pending;
-      fresh.ingest(k);
+      // Its status from what the directory holds (read once: the ingest reuses the read).
+      fresh.status_[k] = RunStatus::interrupted;
+      if (!fresh.ingest(k).checkpointed) fresh.set_status(k, RunStatus::pending, "");
     }
   }
   // The old database's write-ahead log must not be applied to the new file.

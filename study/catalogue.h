@@ -6,12 +6,14 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "records.h"
 #include "run_dir.h"
+#include "shared_fs.h"
 #include "sweep.h"
 
 namespace segwave {
@@ -20,6 +22,13 @@ namespace db {
 class Database;
 }
 using db::RunStatus;
+
+// What an ingest found in a run directory.
+struct Ingested {
+  bool done = false;     // its newest intact checkpoint reached the run's duration
+  bool checkpointed = false;  // it has an intact checkpoint
+  std::string failure;   // failed.txt, if any
+};
 
 struct RunView {
   RunStatus status = RunStatus::pending;
@@ -50,8 +59,11 @@ class Catalogue {
   std::filesystem::path run_dir(std::size_t run) const;
   void record_study();
   // Reads the run directory and replaces the run's rows (status, progress, observations,
-  // q_inf) in one transaction. Returns what the directory says.
-  RunDirStatus ingest(std::size_t run);
+  // q_inf) in one transaction. Returns what the directory says. The checkpoints are read again
+  // only when they changed since this catalogue's last ingest of the run (a file of another name,
+  // size, mtime or inode; the manager ingests running runs every 5 s): otherwise only the run's
+  // row is rewritten (status, live speed), its observations are already in the database.
+  Ingested ingest(std::size_t run);
   void set_status(std::size_t run, RunStatus status, const std::string& error);
   RunView view(std::size_t run) const;
   // "fig2", "status", "front", "profile" or "samples" (the last three for one density ratio) as
@@ -67,13 +79,28 @@ class Catalogue {
                                 const std::string& format);
 
  private:
-  db::RunRow row(std::size_t run, const RunDirStatus& dir) const;
+  // What the catalogue keeps of a run's newest intact checkpoint (not its particles).
+  struct Newest {
+    int64_t step = 0;
+    double time = 0;
+    std::size_t particles = 0;
+    CheckpointInfo info;
+  };
+  // The checkpoint files of a run at its last ingest, and what they said.
+  struct Seen {
+    std::vector<std::pair<std::string, FileStamp>> files;
+    std::optional<Newest> newest;
+    bool done = false;
+  };
+  db::RunRow row(std::size_t run, const std::optional<Newest>& newest, int64_t total_steps, bool done) const;
+  std::optional<std::vector<std::pair<std::string, FileStamp>>> checkpoint_stamps(std::size_t run) const;
   void remember_file();
 
   const Sweep& sweep_;
   std::unique_ptr<db::Database> db_;
   std::vector<RunStatus> status_;
   std::vector<std::string> error_;
+  std::vector<std::optional<Seen>> seen_;  // per run: its checkpoints at the last ingest
   std::pair<uint64_t, uint64_t> opened_{0, 0};  // device and inode of the opened database file
 };
 

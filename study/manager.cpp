@@ -147,7 +147,7 @@ int run_study(const ManagerOptions& o) {
   for (std::size_t k = 0; k < n_runs; ++k) {
     const fs::path dir = cat.run_dir(k);
     prepare_run_dir(dir, sweep.runs[k].params);
-    const RunDirStatus st = cat.ingest(k);  // the run directory is the truth
+    const Ingested st = cat.ingest(k);  // the run directory is the truth
     if (st.done) {
       status[k] = RunStatus::done;
       continue;
@@ -240,7 +240,7 @@ int run_study(const ManagerOptions& o) {
         event("started " + describe(k));
         continue;
       }
-      const RunDirStatus rs = cat.ingest(k);
+      const Ingested rs = cat.ingest(k);
       const WorkerEnd& end = e.end;
       // A worker that answered a stop signal exits 128 + that signal after its checkpoint.
       const bool answered_stop = end.how == WorkerEnd::How::exited &&

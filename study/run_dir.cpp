@@ -107,10 +107,14 @@ void prepare_run_dir(const std::filesystem::path& run_dir, const SimulationParam
   write_file_atomic(file, text);
 }
 
+int64_t run_total_steps(const SimulationParams& params, double duration) {
+  bool present[kNumSpecies] = {true, true};
+  return std::llround(duration / derive_constants(params, present).dt);
+}
+
 RunDirStatus inspect_run_dir(const std::filesystem::path& run_dir, const SimulationParams& params, double duration) {
   RunDirStatus st;
-  bool present[kNumSpecies] = {true, true};
-  st.total_steps = std::llround(duration / derive_constants(params, present).dt);
+  st.total_steps = run_total_steps(params, duration);
   if (!std::filesystem::exists(run_dir)) return st;
   std::vector<std::string> warnings;
   st.newest = CheckpointStore(run_dir).load_newest(params_hash(params), warnings, &st.newest_info);

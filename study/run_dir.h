@@ -73,6 +73,8 @@ struct RunDirStatus {
   std::string failure;
   int64_t total_steps = 0;
 };
+// The steps of a run of `duration` simulated seconds after rotation starts.
+int64_t run_total_steps(const SimulationParams& params, double duration);
 RunDirStatus inspect_run_dir(const std::filesystem::path& run_dir, const SimulationParams& params, double duration);
 
 }  // namespace segwave

@@ -1,4 +1,5 @@
-// The run directory's small files: atomic writes that leave nothing behind when they fail.
+// The run directory's small files and the catalogue's reading of it: atomic writes that leave
+// nothing behind when they fail, and an ingest that does not read an unchanged checkpoint again.
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -11,7 +12,13 @@
 #include <set>
 #include <sstream>
 
+#include "catalogue.h"
+#include "checkpoint.h"
+#include "observations.h"
 #include "run_dir.h"
+#include "scene.h"
+#include "simulation.h"
+#include "sweep.h"
 
 using namespace segwave;
 namespace fs = std::filesystem;
@@ -104,4 +111,71 @@ TEST(WriteFileAtomic, APathUnderARegularFileIsRefusedNamingIt) {
     EXPECT_NE(std::string(e.what()).find((d / "plain" / "x.txt").string()), std::string::npos) << e.what();
   }
   EXPECT_EQ(names_in(d), std::set<std::string>{"plain"});
+}
+
+// The manager ingests its running runs every 5 s: an unchanged checkpoint is not read again,
+// a new one is, and the database ends as one ingested from scratch.
+TEST(CatalogueIngest, AnUnchangedCheckpointIsNotReadAgainAndANewOneIs) {
+  const fs::path d = fresh_dir("ingest");
+  std::ofstream(d / "tiny.toml") << "[study]\nname = \"tiny\"\noutput = \"out\"\n"
+                                    "[drum]\nradius = 0.010\nlength = 0.020\n"
+                                    "[particles]\nn_total = 0\n"
+                                    "[run]\nduration = 0.05\nsample_interval = 0.005\n"
+                                    "[sweep]\ndensity_ratio = [2.0]\n";
+  const Sweep sweep = load_sweep(d / "tiny.toml");
+  ASSERT_EQ(sweep.runs.size(), 1u);
+  const RunSpec& spec = sweep.runs[0];
+  std::string samples, profile;
+  {
+    Catalogue cat(sweep, /*create=*/true);
+    cat.record_study();
+    const fs::path run = cat.run_dir(0);
+    prepare_run_dir(run, spec.params);
+    Simulation sim(place_particles(spec.params));
+    record_sample(sim);
+    CheckpointStore store(run);
+    store.write(sim.state());
+
+    uint64_t reads = checkpoint_files_read();
+    const auto new_reads = [&] {
+      const uint64_t now = checkpoint_files_read(), n = now - reads;
+      reads = now;
+      return n;
+    };
+    EXPECT_TRUE(cat.ingest(0).checkpointed);
+    EXPECT_EQ(new_reads(), 1u);
+    EXPECT_FALSE(cat.ingest(0).done);
+    EXPECT_EQ(new_reads(), 0u) << "an unchanged checkpoint was read again";
+    cat.set_status(0, RunStatus::running, "");  // the row still follows the status
+    EXPECT_EQ(new_reads(), 0u);
+    EXPECT_EQ(cat.view(0).status, RunStatus::running);
+
+    // A new checkpoint (the old ones kept): read.
+    sim.run(40);
+    record_sample(sim);
+    store.write(sim.state());
+    cat.ingest(0);
+    EXPECT_EQ(new_reads(), 1u);
+    EXPECT_GT(cat.view(0).progress, 0.0);
+    cat.ingest(0);
+    EXPECT_EQ(new_reads(), 0u);
+    // The newest replaced in place by another file of the same name (a new inode): read.
+    const fs::path newest = store.list().back();
+    fs::copy_file(newest, d / "copy.h5");
+    fs::rename(d / "copy.h5", newest);
+    cat.ingest(0);
+    EXPECT_EQ(new_reads(), 1u);
+    // A failure recorded beside an unchanged checkpoint is still seen.
+    std::ofstream(run / kFailedFile) << "study worker: error: the disk is full\n";
+    cat.set_status(0, RunStatus::pending, "");
+    EXPECT_EQ(new_reads(), 0u);
+    EXPECT_EQ(cat.view(0).status, RunStatus::failed);
+    EXPECT_EQ(cat.view(0).error, "study worker: error: the disk is full");
+    samples = cat.query("samples", 2.0, "csv");
+    profile = cat.query("profile", 2.0, "csv");
+  }
+  Catalogue::rebuild(sweep);  // from scratch
+  const Catalogue fresh(sweep, /*create=*/false);
+  EXPECT_EQ(fresh.query("samples", 2.0, "csv"), samples);
+  EXPECT_EQ(fresh.query("profile", 2.0, "csv"), profile);
 }
