@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -305,8 +306,11 @@ class Reader {
   const fs::path& path_;
 };
 
+std::atomic<uint64_t> g_files_opened{0};
+
 // Opens a snapshot for reading, with a clear message for a missing or non-HDF5 file.
 Handle open_snapshot(const fs::path& path) {
+  g_files_opened.fetch_add(1, std::memory_order_relaxed);
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw SnapshotError(prefix(path) + "no such file");
   const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
@@ -484,16 +488,41 @@ std::vector<fs::path> list_snapshots(const fs::path& dir) {
   return out;
 }
 
-void write_xdmf_series(const fs::path& dir, std::vector<std::string>* skipped) {
+uint64_t snapshot_files_opened() { return g_files_opened.load(std::memory_order_relaxed); }
+
+void write_xdmf_series(const fs::path& dir, std::vector<std::string>* skipped, XdmfSeriesCache* cache) {
   QuietHdf5 quiet;
+  XdmfSeriesCache scratch;
+  XdmfSeriesCache& known = cache ? *cache : scratch;
+  if (known.dir != dir) known = XdmfSeriesCache{dir, {}};
+  std::map<std::string, XdmfSeriesCache::Entry> now;  // only the files there now: removed ones drop out
   std::vector<SeriesEntry> entries;
   for (const fs::path& p : list_snapshots(dir)) {
-    try {
-      entries.push_back(series_entry(p));
-    } catch (const SnapshotError& e) {
-      if (skipped) skipped->push_back(std::string(e.what()) + "; left out of " + kXdmfSeriesFile);
+    const std::string name = p.filename().string();
+    // The stamp before the read: a file replaced while it is read is read again next time.
+    const std::optional<FileStamp> stamp = file_stamp(p);
+    const auto it = known.files.find(name);
+    XdmfSeriesCache::Entry e;
+    if (stamp && it != known.files.end() && it->second.stamp == *stamp) {
+      e = it->second;
+    } else {
+      try {
+        const SeriesEntry read = series_entry(p);
+        e.step = read.step;
+        e.time = read.time;
+        e.particles = read.n;
+      } catch (const SnapshotError& error) {
+        e.error = error.what();
+      }
+      if (stamp) e.stamp = *stamp;
     }
+    if (e.error.empty())
+      entries.push_back({name, e.step, e.time, static_cast<hsize_t>(e.particles)});
+    else if (skipped)
+      skipped->push_back(e.error + "; left out of " + kXdmfSeriesFile);
+    if (stamp) now.emplace(name, std::move(e));
   }
+  known.files = std::move(now);
   const std::string text = xdmf_text(entries);
   replace_atomically(dir / kXdmfSeriesFile, [&](const fs::path& tmp) {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

@@ -7,11 +7,13 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "params.h"
+#include "shared_fs.h"
 #include "state.h"
 
 namespace segwave {
@@ -31,10 +33,32 @@ class SnapshotError : public std::runtime_error {
 // Returns the file's path.
 std::filesystem::path write_snapshot(const std::filesystem::path& dir, const SimulationState& s);
 
+// What write_xdmf_series read of each snapshot of one directory, by file name, with the file's
+// stamp (device, inode, size, mtime) when it was read: a later call with the same cache opens
+// only the snapshots that are new or whose stamp changed (a worker rewrites the XDMF after every
+// snapshot; without it each call would open every snapshot so far).
+struct XdmfSeriesCache {
+  struct Entry {
+    FileStamp stamp;
+    int64_t step = 0;
+    double time = 0;       // [s]
+    uint64_t particles = 0;
+    std::string error;     // why the file was left out ("" = it is listed)
+  };
+  std::filesystem::path dir;  // the directory the entries are of (another directory starts afresh)
+  std::map<std::string, Entry> files;
+};
+
 // (Re)writes dir/snapshots.xdmf atomically: every readable snapshot-*.h5 of `dir` in step order,
 // as an XDMF 3 temporal collection of Polyvertex grids with the attributes species, radius,
 // velocity and id. An unreadable snapshot is left out and, if `skipped` is given, reported there.
-void write_xdmf_series(const std::filesystem::path& dir, std::vector<std::string>* skipped = nullptr);
+// With `cache`, unchanged snapshots are not opened again; the file written is the same.
+void write_xdmf_series(const std::filesystem::path& dir, std::vector<std::string>* skipped = nullptr,
+                       XdmfSeriesCache* cache = nullptr);
+
+// How many snapshot files this process has opened to read (read_snapshot, write_xdmf_series):
+// lets tests see that an unchanged snapshot is not read again.
+uint64_t snapshot_files_opened();
 
 // The snapshot files of `dir` (snapshot-<digits>.h5), in step order; temporary files excluded.
 std::vector<std::filesystem::path> list_snapshots(const std::filesystem::path& dir);

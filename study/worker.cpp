@@ -210,12 +210,13 @@ int run_worker(const JobSpec& job) {
   };
   std::optional<Simulation> sim;
   std::optional<SnapshotSchedule> snapshots;
-  // Each snapshot refreshes the XDMF. Written before a checkpoint of the same step, so a resumed
-  // run has every snapshot up to its step.
+  // Each snapshot refreshes the XDMF (reading only the snapshots it has not read before).
+  // Written before a checkpoint of the same step, so a resumed run has every snapshot up to its step.
+  XdmfSeriesCache xdmf;
   const auto snapshot = [&] {
     const std::filesystem::path file = write_snapshot(dir.snapshots(), sim->state());
     std::vector<std::string> skipped;
-    write_xdmf_series(dir.snapshots(), &skipped);
+    write_xdmf_series(dir.snapshots(), &skipped, &xdmf);
     for (const auto& w : skipped) log.line("warning: " + w);
     log.line("snapshot " + file.filename().string() + " (t = " + fmt("%.6g", sim->state().time) + " s)");
   };

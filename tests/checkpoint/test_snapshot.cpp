@@ -276,3 +276,60 @@ TEST_F(XdmfSeries, EmptyDirectoryGivesAWellFormedEmptySeries) {
   const Element root = parse_xml(slurp(dir_ / kXdmfSeriesFile));
   EXPECT_TRUE(root.all("Domain").at(0)->all("Grid").at(0)->all("Grid").empty());
 }
+
+// The worker refreshes the XDMF after every snapshot: with a cache it opens only the new or
+// changed files, and writes exactly what a full rebuild writes, also when a snapshot is removed,
+// damaged or rewritten.
+TEST_F(XdmfSeries, TheCachedRefreshReadsOnlyNewOrChangedSnapshotsAndWritesWhatAFullRebuildWrites) {
+  XdmfSeriesCache cache;
+  std::vector<std::string> skipped;
+  const auto refresh = [&] {
+    skipped.clear();
+    const uint64_t before = snapshot_files_opened();
+    write_xdmf_series(dir_, &skipped, &cache);
+    const uint64_t opened = snapshot_files_opened() - before;
+    const std::string cached = slurp(dir_ / kXdmfSeriesFile);
+    std::vector<std::string> full_skipped;
+    write_xdmf_series(dir_, &full_skipped);  // no cache: every snapshot opened
+    EXPECT_EQ(cached, slurp(dir_ / kXdmfSeriesFile)) << "the cached refresh differs from a full rebuild";
+    EXPECT_EQ(skipped, full_skipped);
+    return opened;
+  };
+  for (int64_t st : {0, 10, 20}) {
+    write_snapshot(dir_, at_step(st));
+    EXPECT_EQ(refresh(), 1u) << "only the new snapshot is opened (step " << st << ")";
+  }
+  EXPECT_EQ(refresh(), 0u);
+  const auto name = [](int64_t st) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "snapshot-%012lld.h5", static_cast<long long>(st));
+    return std::string(buf);
+  };
+  // Removed: it drops out without any file being opened.
+  fs::remove(dir_ / name(10));
+  EXPECT_EQ(refresh(), 0u);
+  EXPECT_EQ(slurp(dir_ / kXdmfSeriesFile).find(name(10)), std::string::npos);
+  // Damaged (truncated, as by a full disk): read again, left out and reported, each time.
+  const std::vector<char> bytes = read_bytes(dir_ / name(20));
+  write_bytes(dir_ / name(20), std::vector<char>(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(bytes.size() / 2)));
+  EXPECT_EQ(refresh(), 1u);
+  ASSERT_EQ(skipped.size(), 1u);
+  EXPECT_NE(skipped[0].find(name(20)), std::string::npos) << skipped[0];
+  EXPECT_EQ(slurp(dir_ / kXdmfSeriesFile).find(name(20)), std::string::npos);
+  EXPECT_EQ(refresh(), 0u);
+  EXPECT_EQ(skipped.size(), 1u) << "an unchanged damaged file is still reported";
+  // Rewritten (a resumed run writes a step again, atomically: a new inode) with another time:
+  // read again, and the XDMF shows the new content.
+  SimulationState again = at_step(20);
+  again.time = 0.5;
+  write_snapshot(dir_, again);
+  EXPECT_EQ(refresh(), 1u);
+  EXPECT_TRUE(skipped.empty());
+  EXPECT_NE(slurp(dir_ / kXdmfSeriesFile).find("<Time Value=\"0.5\"/>"), std::string::npos);
+  // A cache of another directory is not used for this one.
+  XdmfSeriesCache other{dir_ / "elsewhere", {{name(0), {}}}};
+  const uint64_t before = snapshot_files_opened();
+  write_xdmf_series(dir_, nullptr, &other);
+  EXPECT_EQ(snapshot_files_opened() - before, 2u);
+  EXPECT_EQ(other.dir, dir_);
+}
