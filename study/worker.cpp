@@ -281,6 +281,11 @@ int run_worker(const JobSpec& job) {
   const double dt = sim->constants().dt;
   const int64_t total_steps = std::llround(o.duration / dt);
   const int64_t ckpt_steps = o.checkpoint_interval > 0 ? std::max<int64_t>(1, std::llround(o.checkpoint_interval / dt)) : 0;
+  // An interval or wall-clock checkpoint this close to the end is not written: the final one
+  // follows within a step or two (or 1 % of an interval), and in a store that keeps `keep`
+  // checkpoints it would only push out an older one, e.g. when the duration is one step longer
+  // than a multiple of the interval.
+  const int64_t near_end = std::max<int64_t>(2, ckpt_steps / 100);
   const double sample_interval = params.observe.sample_interval;
   const auto sample_step = [&](std::size_t j) { return std::llround(static_cast<double>(j) * sample_interval / dt); };
   const double n = static_cast<double>(sim->state().size());
@@ -336,7 +341,7 @@ int run_worker(const JobSpec& job) {
     if (snapshots->due(s.step)) snapshot();
     const bool on_interval = ckpt_steps > 0 && s.step % ckpt_steps == 0;
     const bool on_wall = o.checkpoint_wall > 0 && wall() - last_ckpt_wall >= o.checkpoint_wall;
-    if ((on_interval || on_wall) && s.step < total_steps) checkpoint(on_interval ? "interval" : "wall clock");
+    if ((on_interval || on_wall) && total_steps - s.step > near_end) checkpoint(on_interval ? "interval" : "wall clock");
     if (wall() - last_progress_wall >= 2.0) {
       progress(Phase::running);
       last_progress_wall = wall();

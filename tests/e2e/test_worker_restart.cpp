@@ -308,3 +308,22 @@ TEST(Worker, SnapshotsAtTheRequestedStepsAreRewrittenIdenticallyAfterAResume) {
   }
   EXPECT_EQ(list_snapshots(b / "snapshots").size(), 6u);
 }
+
+TEST(Worker, NoIntervalCheckpointRightBeforeTheFinalOne) {
+  // The duration one step longer than three checkpoint intervals: the interval checkpoint one
+  // step before the end would only take a slot of the store beside the final one.
+  const Reference& r = reference();
+  const double dt = Simulation(SimulationState(r.final_state)).constants().dt;
+  const int64_t every = std::llround(kCheckpointEvery / dt);
+  const int64_t total = 3 * every + 1;
+  const fs::path d = dir_from_settled_bed("near-final");
+  char duration[32];
+  std::snprintf(duration, sizeof duration, "%.17g", (static_cast<double>(total) + 0.25) * dt);
+  std::vector<std::string> args = worker_args(d, kDuration, /*keep=*/1000);
+  args[4] = duration;  // "--duration" is args[3]
+  ASSERT_EQ(args[3], "--duration");
+  ASSERT_EQ(e2e::wait_exit(e2e::spawn(args, (d / "worker.out").string())), 0) << slurp(d / "worker.out");
+  std::vector<int64_t> steps;
+  for (const fs::path& f : CheckpointStore(d).list()) steps.push_back(read_checkpoint(f).step);
+  EXPECT_EQ(steps, (std::vector<int64_t>{0, every, 2 * every, total})) << slurp(d / "run.log");
+}
