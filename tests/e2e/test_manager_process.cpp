@@ -8,15 +8,18 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <functional>
 #include <filesystem>
 #include <fstream>
 #include <thread>
 
 #include "checkpoint.h"
+#include "cli_util.h"
 #include "database.h"
 #include "process.h"
 #include "progress.h"
 #include "run_dir.h"
+#include "snapshot.h"
 #include "shared_fs.h"
 #include "study_lock.h"
 #include "study_helpers.h"
@@ -387,4 +390,128 @@ TEST(SharedFileSystem, AStudyUsedFromAnotherHostIsRefusedUntilTakenOver) {
   EXPECT_EQ(command({"status", sweep}), 0) << slurp_file(d / "cmd.out");
   EXPECT_EQ(slurp_file(out / kStudyHostFile), host_tag() + "\n");
   EXPECT_EQ(all_queries(d), r.queries);
+}
+
+namespace {
+
+// The pids of the processes of a study now: the manager and its workers.
+std::vector<pid_t> study_processes(pid_t manager, const fs::path& d) {
+  std::vector<pid_t> pids = {manager};
+  for (pid_t w : find_workers(d)) pids.push_back(w);
+  return pids;
+}
+
+// As a cgroup kill does (systemd's KillMode=control-group, the OOM killer, a node's job
+// cleanup): every process of the study SIGKILLed at once, nobody checkpoints. The manager is
+// frozen first, so that it cannot start a worker or see one die in between; workers lead
+// process groups of their own, so each group is killed.
+void kill_the_whole_study(pid_t manager, const fs::path& d) {
+  kill(manager, SIGSTOP);
+  for (pid_t pid : study_processes(manager, d)) {
+    kill(-pid, SIGKILL);
+    kill(pid, SIGKILL);
+  }
+}
+
+}  // namespace
+
+TEST(ManagerSignals, TheWholeStudyKilledAtOnceAtProgressPointsAcrossThreadCountsResumesIdentically) {
+  // `study run` with snapshots, killed with all its workers at three points of its progress
+  // (a worker settling; two checkpoints later; a run done and another under way), each attempt
+  // with another thread count; then run to the end, two runs at a time. Every query, every
+  // run's final state and every snapshot equal those of a study that ran once, uninterrupted.
+  const auto with_snapshots = [](const std::string& name) {
+    const fs::path d =
+        study_dir(name, "checkpoint_interval = 0.01", "checkpoint_interval = 0.01\nsnapshot_interval = 0.01");
+    fs::create_directories(d / "tiny-results");
+    return d;
+  };
+  // The plan's speed calibration is not what this test is about, and costs seconds per thread
+  // count: a cached one for this host, build and thread count stands in.
+  const auto calibrated = [](const fs::path& d, int threads) {
+    std::ofstream(d / "tiny-results" / "speed-calibration.txt")
+        << "host = " << host_name() << "\nbuild = " << engine_git_commit() << " " << engine_build_flags()
+        << "\nthreads = " << threads << "\nparticle_steps_per_s = 1e7\n";
+  };
+  const fs::path straight = with_snapshots("whole-kill-straight");
+  calibrated(straight, 1);
+  ASSERT_EQ(study(straight, {"run", (straight / "tiny.toml").string(), "--threads", "1"}), 0)
+      << slurp_file(straight / "study.out");
+  ASSERT_NE(slurp_file(straight / "study.out").find("at 1e+07 particle-steps/s"), std::string::npos)
+      << "the cached calibration was not used:\n" << slurp_file(straight / "study.out");
+
+  const fs::path d = with_snapshots("whole-kill");
+  const std::string sweep = (d / "tiny.toml").string();
+  const auto log_count = [&](const std::string& word) {
+    int n = 0;
+    for (const fs::path& run : run_dirs(d)) n += count_of(slurp_file(run / kLogFile), word);
+    return n;
+  };
+  const auto settling_now = [&] {
+    for (const fs::path& run : run_dirs(d))
+      if (const auto p = read_progress(run); p && p->phase == Phase::settling && kill(static_cast<pid_t>(p->pid), 0) == 0)
+        return true;
+    return false;
+  };
+  const auto one_done_one_under_way = [&] {
+    int done = 0, under_way = 0;
+    for (const fs::path& run : run_dirs(d)) {
+      const std::string log = slurp_file(run / kLogFile);
+      done += log.find("\ndone: ") != std::string::npos;
+      under_way += log.find("\ndone: ") == std::string::npos && count_of(log, "\ncheckpoint ") > 0;
+    }
+    return done >= 1 && under_way >= 1;
+  };
+  // One run at a time: three threads on two cores are slow enough already.
+  const int threads[3] = {3, 2, 1};
+  int kills = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int checkpoints = log_count("\ncheckpoint ");
+    const std::function<bool()> trigger =
+        k == 0   ? std::function<bool()>(settling_now)
+        : k == 1 ? std::function<bool()>([&] { return log_count("\ncheckpoint ") >= checkpoints + 2; })
+                 : std::function<bool()>(one_done_one_under_way);
+    SCOPED_TRACE("attempt " + std::to_string(k) + ", " + std::to_string(threads[k]) + " thread(s)");
+    calibrated(d, threads[k]);
+    Child c = spawn({SEGWAVE_STUDY_BINARY, "run", sweep, "--jobs", "1", "--threads", std::to_string(threads[k])},
+                    (d / "killed.out").string(), {}, {.new_process_group = true});
+    int code = 0;
+    bool ended = false;
+    while (!(ended = wait_exit_for(c, 0.001, code)) && !trigger()) {
+    }
+    if (ended) {
+      ADD_FAILURE() << "the study ended before its kill: " << slurp_file(d / "killed.out");
+      break;
+    }
+    kill_the_whole_study(c.pid, d);
+    EXPECT_EQ(wait_exit(c), 128 + SIGKILL);
+    ASSERT_TRUE(wait_until(10, [&] { return find_workers(d).empty(); })) << "a worker survived the kill";
+    ++kills;
+  }
+  EXPECT_EQ(kills, 3);
+  calibrated(d, 1);
+  ASSERT_EQ(study(d, {"run", sweep, "--jobs", "2", "--threads", "1"}), 0) << slurp_file(d / "study.out");
+  EXPECT_GE(log_count("\nresumed from step "), 2);  // from checkpoints the killed workers left
+  EXPECT_EQ(all_queries(d), all_queries(straight));
+  const std::vector<fs::path> runs = run_dirs(d);
+  ASSERT_EQ(runs.size(), 3u);
+  for (const fs::path& run : runs) {
+    const fs::path twin = straight / "tiny-results" / "runs" / run.filename();
+    SCOPED_TRACE(run.filename().string());
+    std::vector<std::string> warnings;
+    const std::string key = run.filename().string();
+    const auto a = CheckpointStore(run).load_newest(key, warnings);
+    const auto b = CheckpointStore(twin).load_newest(key, warnings);
+    ASSERT_TRUE(a && b);
+    EXPECT_EQ(a->step, b->step);
+    EXPECT_EQ(state_hash(*a), state_hash(*b));
+    std::vector<std::string> names, want;
+    for (const fs::path& f : list_snapshots(run / kSnapshotDir)) names.push_back(f.filename().string());
+    for (const fs::path& f : list_snapshots(twin / kSnapshotDir)) want.push_back(f.filename().string());
+    ASSERT_EQ(names, want);
+    EXPECT_EQ(want.size(), 6u);  // t = 0, 0.01, ..., 0.05 s
+    for (const std::string& name : want)
+      EXPECT_EQ(slurp_file(run / kSnapshotDir / name), slurp_file(twin / kSnapshotDir / name)) << name << " differs";
+    EXPECT_EQ(slurp_file(run / kSnapshotDir / kXdmfSeriesFile), slurp_file(twin / kSnapshotDir / kXdmfSeriesFile));
+  }
 }

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -16,7 +17,6 @@
 
 #include "process.h"
 #include "study_helpers.h"
-#include "rng.h"
 
 using namespace segwave;
 namespace fs = std::filesystem;
@@ -47,21 +47,46 @@ TEST(Study, RunsEverySweepRunAndAnswersTheQueries) {
 }
 
 TEST(Study, ManagerKilledAtThreeMomentsAndRestartedGivesIdenticalResults) {
+  // The manager is SIGKILLed at points of the study's progress, not after wall-clock times
+  // (which depend on the machine's load): while a worker settles, after one and after two more
+  // checkpoints, and once a run is done.
   const Reference& r = reference();
   const fs::path d = study_dir("killed");
   const std::string sweep = (d / "tiny.toml").string();
-  Rng rng(7);
+  const auto logs = [&] {
+    std::string all;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(d / "tiny-results" / "runs", ec)) all += slurp(e.path() / "run.log");
+    return all;
+  };
+  const auto settling = [&] {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(d / "tiny-results" / "runs", ec))
+      if (e2e::count_of(slurp(e.path() / "progress.txt"), "status = settling") > 0) return true;
+    return false;
+  };
   int kills = 0;
   for (int k = 0; k < 4; ++k) {
+    const int checkpoints = e2e::count_of(logs(), "\ncheckpoint "), done = e2e::count_of(logs(), "\ndone: ");
+    const std::function<bool()> trigger = [&, k] {
+      if (k == 0) return settling();
+      if (k == 3) return e2e::count_of(logs(), "\ndone: ") > done;
+      return e2e::count_of(logs(), "\ncheckpoint ") >= checkpoints + k;
+    };
     e2e::Child c = e2e::spawn({SEGWAVE_STUDY_BINARY, "run", sweep}, (d / "killed.out").string());
     int code = 0;
-    if (!e2e::wait_exit_for(c, (0.1 + 0.35 * rng.uniform()) * r.wall_seconds, code)) {
-      kill(c.pid, SIGKILL);  // the manager dies at once; its workers checkpoint and stop
-      e2e::wait_exit(c);
-      ++kills;
+    bool ended = false;
+    while (!(ended = e2e::wait_exit_for(c, 0.001, code)) && !trigger()) {
     }
+    if (ended) break;  // finished before this kill
+    kill(c.pid, SIGKILL);  // the manager dies at once; its workers checkpoint and stop
+    e2e::wait_exit(c);
+    ++kills;
+    // The next manager waits for the old workers' run locks anyway; waiting here keeps each
+    // attempt's trigger to the attempt's own progress.
+    ASSERT_TRUE(e2e::wait_until(30, [&] { return e2e::find_workers(d).empty(); }));
   }
-  EXPECT_GE(kills, 3);
+  EXPECT_EQ(kills, 4) << slurp(d / "killed.out");
   ASSERT_EQ(study(d, {"run", sweep}), 0) << slurp(d / "study.out");
   EXPECT_EQ(all_queries(d), r.queries);
 }
@@ -71,13 +96,17 @@ TEST(Study, SigintStopsCleanlyWith130AndTheSameCommandFinishesIdentically) {
   const fs::path d = study_dir("sigint");
   const std::string sweep = (d / "tiny.toml").string();
   e2e::Child c = e2e::spawn({SEGWAVE_STUDY_BINARY, "run", sweep}, (d / "first.out").string());
-  std::this_thread::sleep_for(std::chrono::duration<double>(0.4 * r.wall_seconds));
+  // Once a worker has written a checkpoint while rotating: the study is far from done.
+  ASSERT_TRUE(e2e::wait_until(60, [&] {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(d / "tiny-results" / "runs", ec))
+      if (e2e::count_of(slurp(e.path() / "run.log"), "\ncheckpoint ") > 0) return true;
+    return false;
+  }));
   kill(c.pid, SIGINT);
   const int code = e2e::wait_exit(c);
-  if (code != 0) {  // 0: it had already finished
-    EXPECT_EQ(code, 130) << slurp(d / "first.out");
-    EXPECT_NE(slurp(d / "first.out").find("interrupted"), std::string::npos) << slurp(d / "first.out");
-  }
+  EXPECT_EQ(code, 130) << slurp(d / "first.out");
+  EXPECT_NE(slurp(d / "first.out").find("interrupted"), std::string::npos) << slurp(d / "first.out");
   ASSERT_EQ(study(d, {"run", sweep}), 0) << slurp(d / "study.out");
   EXPECT_EQ(all_queries(d), r.queries);
 }
@@ -189,7 +218,17 @@ TEST(Study, AWorkerKilledBehindTheManagersBackIsResumed) {
     victim = find_worker(d);
   }
   ASSERT_GT(victim, 0) << "no worker appeared";
-  std::this_thread::sleep_for(std::chrono::duration<double>(0.1 * r.wall_seconds));
+  // Killed once it has written a checkpoint while rotating (it is still far from done).
+  const auto run_of = [&] {
+    const std::string cmd = slurp("/proc/" + std::to_string(victim) + "/cmdline");
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(d / "tiny-results" / "runs", ec))
+      if (cmd.find(e.path().string()) != std::string::npos) return e.path();
+    return fs::path();
+  };
+  const fs::path run = run_of();
+  ASSERT_FALSE(run.empty());
+  ASSERT_TRUE(e2e::wait_until(60, [&] { return e2e::count_of(slurp(run / "run.log"), "\ncheckpoint ") > 0; }));
   kill(victim, SIGKILL);
   EXPECT_EQ(e2e::wait_exit(c), 0) << slurp(d / "study.out");
   EXPECT_NE(slurp(d / "study.out").find("died (signal 9); resuming it"), std::string::npos) << slurp(d / "study.out");

@@ -4,6 +4,8 @@
 #include <signal.h>
 
 #include <chrono>
+#include <functional>
+#include <optional>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -11,13 +13,17 @@
 #include <thread>
 
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "checkpoint.h"
 #include "process.h"
+#include "progress.h"
+#include "run_dir.h"
 #include "rng.h"
 #include "simulation.h"
 #include "snapshot.h"
+#include "study_helpers.h"
 #include "tiny_drum.h"
 
 using namespace segwave;
@@ -139,17 +145,24 @@ int64_t newest_step(const fs::path& dir) {
 TEST(Worker, KilledAtTenRandomMomentsAndMidCheckpointResumesToIdenticalBits) {
   const Reference& r = reference();
   const fs::path d = fresh_dir("killed");
-  // The first process dies while the bed is still settling (no checkpoint exists yet).
+  // The first process dies while the bed is still settling (no checkpoint exists yet): as soon
+  // as its progress.txt says so.
   {
     e2e::Child c = e2e::spawn(worker_args(d, kDuration), (d / "worker.out").string());
-    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+    ASSERT_TRUE(e2e::wait_until(60, [&] {
+      const auto p = read_progress(d);
+      return p && p->pid == c.pid && p->phase == Phase::settling;
+    }));
     kill(c.pid, SIGKILL);
     EXPECT_EQ(e2e::wait_exit(c), 128 + SIGKILL);
+    EXPECT_EQ(newest_step(d), -1) << "killed after settling";
   }
   // Then: each process is SIGKILLed at a pseudo-random moment after it has made progress (a
-  // new checkpoint), anywhere within about one checkpoint interval after it; twice, a process
-  // dies in the middle of writing a checkpoint (test-only hook: abort after half the data).
-  // Wall time of one interval: about half of the reference run is settling.
+  // new checkpoint), anywhere within about one checkpoint interval after it, but at the latest
+  // at its next checkpoint, so that each process advances the run by two intervals at most
+  // whatever the machine's load; twice, a process dies in the middle of writing a checkpoint
+  // (test-only hook: abort after half the data). Wall time of one interval: about half of the
+  // reference run is settling.
   const double interval_wall = 0.5 * r.wall_seconds * kCheckpointEvery / kDuration;
   Rng rng(20261212);
   int kills = 0, mid_write = 0;
@@ -165,7 +178,10 @@ TEST(Worker, KilledAtTenRandomMomentsAndMidCheckpointResumesToIdenticalBits) {
     bool ended = false;
     while (!(ended = e2e::wait_exit_for(c, 0.002, code)) && newest_step(d) <= before) {
     }
-    if (!ended) ended = e2e::wait_exit_for(c, interval_wall * rng.uniform(), code);
+    const int64_t progressed = newest_step(d);
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(interval_wall * rng.uniform());
+    while (!ended && std::chrono::steady_clock::now() < until && newest_step(d) <= progressed)
+      ended = e2e::wait_exit_for(c, 0.001, code);
     if (ended) {
       ASSERT_EQ(code, 0) << slurp(d / "worker.out");
       break;  // the run finished before this kill
@@ -185,10 +201,10 @@ TEST(Worker, SigintAndSigtermCheckpointAndExitWith128PlusSignal) {
   for (int sig : {SIGINT, SIGTERM}) {
     const fs::path d = dir_from_settled_bed(sig == SIGINT ? "sigint" : "sigterm");
     e2e::Child c = e2e::spawn(worker_args(d, kDuration), (d / "worker.out").string());
-    std::this_thread::sleep_for(std::chrono::duration<double>(0.4 * r.wall_seconds));
+    // A third of the way (ten checkpoints written), whatever the time it took.
+    ASSERT_TRUE(e2e::wait_until(60, [&] { return e2e::count_of(slurp(d / kLogFile), "\ncheckpoint ") >= 10; }));
     kill(c.pid, sig);
     const int code = e2e::wait_exit(c);
-    if (code == 0) continue;  // finished before the signal arrived: nothing to check
     EXPECT_EQ(code, 128 + sig);
     EXPECT_NE(slurp(d / "progress.txt").find("status = interrupted"), std::string::npos);
     EXPECT_NE(slurp(d / "run.log").find("interrupted"), std::string::npos);
@@ -326,4 +342,104 @@ TEST(Worker, NoIntervalCheckpointRightBeforeTheFinalOne) {
   std::vector<int64_t> steps;
   for (const fs::path& f : CheckpointStore(d).list()) steps.push_back(read_checkpoint(f).step);
   EXPECT_EQ(steps, (std::vector<int64_t>{0, every, 2 * every, total})) << slurp(d / "run.log");
+}
+
+namespace {
+
+// Runs `args` until `trigger` says so (then SIGKILLs it at once: true) or it ends by itself
+// (false, its exit code in `code`). `trigger` is asked every millisecond; the kill depends on
+// where the run is, never on how long it took to get there.
+bool kill_when(const std::vector<std::string>& args, const fs::path& log, pid_t* pid_out,
+               const std::function<bool(pid_t)>& trigger, int& code) {
+  const e2e::Child c = e2e::spawn(args, log.string());
+  if (pid_out) *pid_out = c.pid;
+  while (true) {
+    int status = 0;
+    if (::waitpid(c.pid, &status, WNOHANG) == c.pid) {
+      code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      return false;
+    }
+    if (trigger(c.pid)) {
+      kill(c.pid, SIGKILL);
+      code = e2e::wait_exit(c);
+      return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
+// The phase of progress.txt if this process wrote it.
+std::optional<Phase> phase_of(const fs::path& dir, pid_t pid) {
+  const std::optional<Progress> p = read_progress(dir);
+  if (!p || p->pid != pid) return std::nullopt;
+  return p->phase;
+}
+
+}  // namespace
+
+TEST(Worker, KilledAtProgressPointsOverTheWholeRunWithOneTwoAndThreeThreadsEndsBitIdentical) {
+  // Each process runs with 1, 2 or 3 threads in turn and is SIGKILLed at a point of its own
+  // progress (progress.txt, run.log): while placing, while settling, right after settling, and
+  // then one to three checkpoints or one snapshot after it started, until a process finishes.
+  // The end: the same state, snapshot files and XDMF, byte for byte, as a run that never
+  // stopped (on one thread).
+  constexpr double kSnapshotEvery = 0.01;
+  const auto args = [&](const fs::path& d, int threads) {
+    std::vector<std::string> a = worker_args(d, kDuration);
+    a.back() = std::to_string(threads);  // "--threads" is the last option
+    a.insert(a.end(), {"--snapshot-interval", std::to_string(kSnapshotEvery)});
+    return a;
+  };
+  const fs::path straight = fresh_dir("progress-kills-straight");
+  ASSERT_EQ(e2e::wait_exit(e2e::spawn(args(straight, 1), (straight / "worker.out").string())), 0)
+      << slurp(straight / "worker.out");
+  expect_same_run(reference().final_state, newest(straight));
+
+  const fs::path d = fresh_dir("progress-kills");
+  const auto lines = [&](const std::string& word) { return e2e::count_of(slurp(d / kLogFile), word); };
+  int kills = 0, kills_before_settled = 0, processes = 0, code = -1;
+  bool finished = false;
+  for (int k = 0; k < 40 && !finished; ++k, ++processes) {
+    // Three threads (on a machine of two cores: slow) for a short process, one for the one that
+    // settles the whole bed.
+    const int threads = k == 1 ? 3 : k == 2 ? 1 : 1 + k % 3;
+    const int checkpoints = lines("\ncheckpoint "), snapshots = lines("\nsnapshot "), settled = lines("\nsettled ");
+    std::function<bool(pid_t)> trigger;
+    if (k == 0) {
+      trigger = [&](pid_t pid) { return phase_of(d, pid) == Phase::placing; };
+    } else if (k == 1) {
+      trigger = [&](pid_t pid) { return phase_of(d, pid) == Phase::settling; };
+    } else if (k == 2) {
+      trigger = [&](pid_t) { return lines("\nsettled ") > settled; };
+    } else if (k % 4 == 3) {
+      trigger = [&](pid_t) { return lines("\nsnapshot ") > snapshots; };
+    } else {
+      const int more = 1 + k % 3;
+      trigger = [&, more](pid_t) { return lines("\ncheckpoint ") >= checkpoints + more; };
+    }
+    SCOPED_TRACE("process " + std::to_string(k) + ", " + std::to_string(threads) + " thread(s)");
+    if (kill_when(args(d, threads), d / "worker.out", nullptr, trigger, code)) {
+      EXPECT_EQ(code, 128 + SIGKILL);
+      ++kills;
+      kills_before_settled += lines("\nsettled ") == 0;
+    } else {
+      ASSERT_EQ(code, 0) << slurp(d / "worker.out");
+      finished = true;
+    }
+  }
+  ASSERT_TRUE(finished) << slurp(d / kLogFile);
+  EXPECT_GE(kills, 8) << slurp(d / kLogFile);
+  EXPECT_GE(kills_before_settled, 1) << "no process was killed while placing or settling:\n" << slurp(d / kLogFile);
+  EXPECT_GE(e2e::count_of(slurp(d / kLogFile), "resumed from step"), 5);
+
+  expect_same_run(newest(straight), newest(d));
+  const std::vector<fs::path> want = list_snapshots(straight / "snapshots");
+  ASSERT_EQ(want.size(), 7u);
+  std::vector<std::string> want_names, got_names;
+  for (const fs::path& f : want) want_names.push_back(f.filename().string());
+  for (const fs::path& f : list_snapshots(d / "snapshots")) got_names.push_back(f.filename().string());
+  ASSERT_EQ(got_names, want_names);
+  for (const std::string& name : want_names)
+    EXPECT_EQ(bytes_of(d / "snapshots" / name), bytes_of(straight / "snapshots" / name)) << name << " differs";
+  EXPECT_EQ(slurp(d / "snapshots" / kXdmfSeriesFile), slurp(straight / "snapshots" / kXdmfSeriesFile));
 }
