@@ -29,7 +29,9 @@ def pareto(points):
 
 
 def short(label, width=28):
-    text = label.replace("numerics.", "").replace("contact.", "").replace("steps_per_contact", "N")
+    text = (label.replace("numerics.", "").replace("contact.", "").replace("steps_per_contact", "N")
+            .replace("integrator=velocity_verlet", "VV").replace("integrator=predictor_verlet", "PV")
+            .replace("stiffness_scale", "k"))
     return text if len(text) <= width else text[: width - 1] + "…"
 
 

@@ -124,8 +124,16 @@ def setting_id(setting):
     return tuple(sorted(setting.items()))
 
 
+def short_value(v):
+    """A canonical-text value as a reader writes it: 17-digit numbers to 6 significant digits."""
+    try:
+        return format(float(v), ".6g")
+    except ValueError:
+        return v
+
+
 def label_of(setting, reference):
-    diff = [f"{k}={v}" for k, v in sorted(setting.items()) if reference.get(k) != v]
+    diff = [f"{k}={short_value(v)}" for k, v in sorted(setting.items()) if reference.get(k) != v]
     return ", ".join(diff) if diff else "reference"
 
 
