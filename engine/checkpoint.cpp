@@ -334,63 +334,34 @@ void fsync_path(const fs::path& path, int flags, const fs::path& report_as, cons
 
 // ---------------------------------------------------------------- reading
 
+// Reads the layout through the checked reader (engine/hdf5_support.h: type, rank, shape and
+// size of every item checked before it is read) and feeds the checksum as the writer did.
 class Reader {
  public:
-  Reader(hid_t file, const fs::path& path) : file_(file), path_(path) {
-    hsize_t size = 0;
-    if (H5Fget_filesize(file_, &size) < 0) fail("cannot get the file size" + hdf5_detail());
-    file_size_ = size;
-  }
+  Reader(hid_t file, const fs::path& path) : in_(file, prefix(path)) {}
 
   uint64_t checksum() const { return sum_.value(); }
 
-  [[noreturn]] void fail(const std::string& reason) const { throw CheckpointError(prefix(path_) + reason); }
+  [[noreturn]] void fail(const std::string& reason) const { in_.fail(reason); }
+  bool exists(const std::string& path) const { return in_.exists(path); }
 
   void attribute(const char* object, const char* name, int32_t& v) {
-    Handle attr = open_attribute(object, name);
-    Handle type(H5Aget_type(attr.get()), H5Tclose);
-    Handle space(H5Aget_space(attr.get()), H5Sclose);
-    if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != sizeof(int32_t) ||
-        H5Sget_simple_extent_type(space.get()) != H5S_SCALAR)
-      fail(std::string("attribute ") + object + " " + name + " is not a scalar int32");
-    if (H5Aread(attr.get(), H5T_NATIVE_INT32, &v) < 0)
-      fail(std::string("cannot read attribute ") + object + " " + name + hdf5_detail());
+    in_.attribute(object, name, &v);
     sum_.add({}, &v, sizeof v);
   }
-  void attribute(const char* object, const char* name, uint64_t& v) {
-    Handle attr = open_attribute(object, name);
-    Handle type(H5Aget_type(attr.get()), H5Tclose);
-    if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != sizeof(uint64_t))
-      fail(std::string("attribute ") + object + " " + name + " is not a uint64");
-    if (H5Aread(attr.get(), H5T_NATIVE_UINT64, &v) < 0)
-      fail(std::string("cannot read attribute ") + object + " " + name + hdf5_detail());
-  }
+  // The checksum itself (not summed).
+  void attribute(const char* object, const char* name, uint64_t& v) { in_.attribute(object, name, &v); }
   void attribute(const char* object, const char* name, std::string& v) {
-    Handle attr = open_attribute(object, name);
-    Handle type(H5Aget_type(attr.get()), H5Tclose);
-    const std::string what = std::string("attribute ") + object + " " + name;
-    const std::size_t size = fixed_string_size(type.get(), what);
-    std::string buf(size, '\0');
-    if (H5Aread(attr.get(), type.get(), buf.data()) < 0) fail("cannot read " + what + hdf5_detail());
-    v = buf.c_str();
+    v = in_.string_attribute(object, name);
     sum_.add({v.size()}, v.data(), v.size());
   }
   void text(const char* path, std::string& v) {
-    Handle ds = open_dataset(path);
-    Handle type(H5Dget_type(ds.get()), H5Tclose);
-    Handle space(H5Dget_space(ds.get()), H5Sclose);
-    const std::size_t size = fixed_string_size(type.get(), path);
-    if (H5Sget_simple_extent_type(space.get()) != H5S_SCALAR) fail(std::string(path) + " is not a scalar string");
-    if (size > file_size_) fail(std::string(path) + " is larger than the file");
-    std::string buf(size, '\0');
-    if (H5Dread(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
-      fail(std::string("cannot read ") + path + hdf5_detail());
-    v = buf.c_str();
+    v = in_.string_dataset(path);
     sum_.add({v.size()}, v.data(), v.size());
   }
   template <typename T>
   void scalar(const char* path, T& v, const char*) {
-    read_array<T>(path, 0, &v, [](const std::vector<hsize_t>&) { return true; }, "a scalar");
+    read_array<T>(path, 0, &v, [](const std::vector<hsize_t>&) { return true; }, "scalar");
   }
   template <typename T>
   void column(const char* path, std::vector<T>& v, const char*) {
@@ -417,69 +388,13 @@ class Reader {
                        "two-dimensional");
   }
 
-  bool exists(const std::string& path) const {
-    // H5Lexists needs every group on the way to exist: walk the path.
-    std::size_t at = 0;
-    while (at != std::string::npos) {
-      at = path.find('/', at + 1);
-      const std::string part = path.substr(0, at);
-      const htri_t e = H5Lexists(file_, part.c_str(), H5P_DEFAULT);
-      if (e < 0) fail("cannot look up " + part + hdf5_detail());
-      if (e == 0) return false;
-    }
-    return true;
-  }
-
  private:
-  Handle open_attribute(const char* object, const char* name) const {
-    if (!exists(object)) fail(std::string("missing group ") + object);
-    Handle obj(H5Oopen(file_, object, H5P_DEFAULT), H5Oclose);
-    if (!obj.valid()) fail(std::string("cannot open ") + object + hdf5_detail());
-    const htri_t e = H5Aexists(obj.get(), name);
-    if (e < 0) fail(std::string("cannot look up attribute ") + object + " " + name + hdf5_detail());
-    if (e == 0) fail(std::string("missing attribute ") + name + " of " + object);
-    Handle attr(H5Aopen(obj.get(), name, H5P_DEFAULT), H5Aclose);
-    if (!attr.valid()) fail(std::string("cannot open attribute ") + object + " " + name + hdf5_detail());
-    return attr;
-  }
-
-  Handle open_dataset(const char* path) const {
-    if (!exists(path)) fail(std::string("missing dataset ") + path);
-    Handle ds(H5Dopen2(file_, path, H5P_DEFAULT), H5Dclose);
-    if (!ds.valid()) fail(std::string("cannot open dataset ") + path + hdf5_detail());
-    return ds;
-  }
-
-  std::size_t fixed_string_size(hid_t type, const std::string& what) const {
-    if (type < 0 || H5Tget_class(type) != H5T_STRING || H5Tis_variable_str(type) != 0)
-      fail(what + " is not a fixed-length string");
-    const std::size_t size = H5Tget_size(type);
-    if (size == 0) fail(what + " has size 0");
-    return size;
-  }
-
-  // Opens `path`, checks its element type and rank, lets `shape` check the dimensions and
-  // size the destination, then reads.
+  // Opens `path`, checks its element type, rank and size (at most the file's), lets `shape`
+  // check the dimensions and size the destination, then reads.
   template <typename T, typename Dest, typename Shape>
   void read_array(const char* path, int rank, Dest* dest, Shape&& shape, const char* shape_name) {
-    Handle ds = open_dataset(path);
-    Handle type(H5Dget_type(ds.get()), H5Tclose);
-    if (!type.valid() || H5Tget_class(type.get()) != Type<T>::cls || H5Tget_size(type.get()) != sizeof(T) ||
-        (Type<T>::cls == H5T_INTEGER && H5Tget_sign(type.get()) != H5Tget_sign(Type<T>::mem())))
-      fail(std::string(path) + " is not " + Type<T>::name);
-    Handle space(H5Dget_space(ds.get()), H5Sclose);
-    const int file_rank = H5Sget_simple_extent_ndims(space.get());
-    const bool scalar_space = H5Sget_simple_extent_type(space.get()) == H5S_SCALAR;
-    if (file_rank < 0 || (rank == 0) != scalar_space || file_rank != rank)
-      fail(std::string(path) + " has the wrong shape: expected " + shape_name);
-    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
-    if (rank > 0) H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
-    std::size_t count = 1;
-    for (hsize_t d : dims) {
-      if (d > file_size_) fail(std::string(path) + " is larger than the file");
-      count *= d;
-    }
-    if (count * sizeof(T) > file_size_) fail(std::string(path) + " is larger than the file");
+    Handle ds = in_.open_dataset(path);
+    const std::vector<hsize_t> dims = in_.dims<T>(ds.get(), path, rank, shape_name);
     if (!shape(dims)) fail(std::string(path) + " has the wrong shape: expected " + shape_name);
     void* data = nullptr;
     if constexpr (std::is_same_v<Dest, std::vector<Vec3>>) {
@@ -489,14 +404,13 @@ class Reader {
     } else {
       data = dest->data();
     }
-    if (count > 0 && H5Dread(ds.get(), Type<T>::mem(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
-      fail(std::string("cannot read ") + path + hdf5_detail());
+    in_.read<T>(ds.get(), path, dims, data);
+    std::size_t count = 1;
+    for (hsize_t d : dims) count *= static_cast<std::size_t>(d);
     sum_.add(dims, data, count * sizeof(T));
   }
 
-  hid_t file_;
-  const fs::path& path_;
-  uint64_t file_size_ = 0;
+  hdf5_support::CheckedReader<CheckpointError> in_;
   Checksum sum_;
 };
 

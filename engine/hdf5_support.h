@@ -1,6 +1,6 @@
 // HDF5 plumbing shared by the two files that talk to HDF5, checkpoint.cpp and snapshot.cpp:
 // error-stack silencing, an owning identifier, the innermost error message, the file-access
-// properties, fsync, element types.
+// properties, fsync, element types, and the one checked reader of attributes and datasets.
 // Internal: include it from those two files only (no public header includes hdf5.h).
 #pragma once
 
@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace segwave::hdf5_support {
 
@@ -135,5 +136,216 @@ struct Type<uint8_t> {
   static constexpr const char* name = "uint8";
 };
 
+// Longest string a reader accepts (an attribute or a text dataset): segwave writes none longer
+// than a few kilobytes (the canonical parameter text); a longer declared size is a damaged or
+// foreign file, never an allocation.
+inline constexpr std::size_t kMaxStringBytes = 64 * 1024;
+
+// "float64", "int32", "uint8", "string of 17 bytes", "variable-length string", "compound", ...
+inline std::string describe_type(hid_t type) {
+  if (type < 0) return "an unreadable type";
+  const std::size_t size = H5Tget_size(type);
+  switch (H5Tget_class(type)) {
+    case H5T_INTEGER:
+      return (H5Tget_sign(type) == H5T_SGN_NONE ? "uint" : "int") + std::to_string(8 * size);
+    case H5T_FLOAT: return "float" + std::to_string(8 * size);
+    case H5T_STRING:
+      return H5Tis_variable_str(type) > 0 ? std::string("variable-length string")
+                                          : "string of " + std::to_string(size) + " bytes";
+    case H5T_TIME: return "time";
+    case H5T_BITFIELD: return "bitfield";
+    case H5T_OPAQUE: return "opaque";
+    case H5T_COMPOUND: return "compound";
+    case H5T_REFERENCE: return "reference";
+    case H5T_ENUM: return "enum";
+    case H5T_VLEN: return "variable-length sequence";
+    case H5T_ARRAY: return "array type";
+    default: return "an unknown type";
+  }
+}
+
+// "scalar", "[100]", "[311, 3]", "null (no elements)".
+inline std::string describe_space(hid_t space) {
+  switch (H5Sget_simple_extent_type(space)) {
+    case H5S_SCALAR: return "scalar";
+    case H5S_NULL: return "null (no elements)";
+    case H5S_SIMPLE: break;
+    default: return "an unreadable dataspace";
+  }
+  const int rank = H5Sget_simple_extent_ndims(space);
+  if (rank < 0 || rank > H5S_MAX_RANK) return "an unreadable dataspace";
+  hsize_t dims[H5S_MAX_RANK] = {};
+  H5Sget_simple_extent_dims(space, dims, nullptr);
+  std::string out = "[";
+  for (int i = 0; i < rank; ++i) out += (i ? ", " : "") + std::to_string(dims[i]);
+  return out + "]";
+}
+
+// Whether `type` is T's class and size (and signedness, for integers): H5Aread/H5Dread then
+// convert at most the byte order, never the amount of memory written.
+template <typename T>
+bool is_type(hid_t type) {
+  if (type < 0 || H5Tget_class(type) != Type<T>::cls || H5Tget_size(type) != sizeof(T)) return false;
+  return Type<T>::cls != H5T_INTEGER || H5Tget_sign(type) == H5Tget_sign(Type<T>::mem());
+}
+
+// The checked half of reading an HDF5 file: before any H5Aread or H5Dread, the item's type class,
+// element size, rank and dimensions are compared with what the caller expects, strings are
+// fixed-length, scalar and at most kMaxStringBytes, and every array fits into the file, so that
+// a damaged or hostile file can make a read fail but never write past a buffer or allocate more
+// than the file holds. Every object on a path must be a hard link of the file (no soft or
+// external links: the data of another file or another item is not this item). Failures throw
+// Error(prefix + reason), the reason naming the item, what the file has and what was expected.
+template <typename Error>
+class CheckedReader {
+ public:
+  CheckedReader(hid_t file, std::string prefix) : file_(file), prefix_(std::move(prefix)) {
+    hsize_t size = 0;
+    if (H5Fget_filesize(file_, &size) < 0) fail("cannot get the file size" + hdf5_detail());
+    file_size_ = size;
+  }
+
+  [[noreturn]] void fail(const std::string& reason) const { throw Error(prefix_ + reason); }
+
+  // Whether `path` exists, every component of it a hard link.
+  bool exists(const std::string& path) const {
+    std::size_t at = 0;
+    while (at != std::string::npos) {
+      at = path.find('/', at + 1);
+      const std::string part = path.substr(0, at);
+      const htri_t e = H5Lexists(file_, part.c_str(), H5P_DEFAULT);
+      if (e < 0) fail("cannot look up " + part + hdf5_detail());
+      if (e == 0) return false;
+      H5L_info_t info{};
+      if (H5Lget_info(file_, part.c_str(), &info, H5P_DEFAULT) < 0) fail("cannot look up " + part + hdf5_detail());
+      if (info.type != H5L_TYPE_HARD)
+        fail(part + " is a " + (info.type == H5L_TYPE_SOFT ? "soft" : "external") +
+             " link; a segwave file holds its items itself");
+    }
+    return true;
+  }
+
+  Handle open_attribute(const char* object, const char* name) const {
+    if (!exists(object)) fail(std::string("missing group ") + object);
+    Handle obj(H5Oopen(file_, object, H5P_DEFAULT), H5Oclose);
+    if (!obj.valid()) fail(std::string("cannot open ") + object + hdf5_detail());
+    const htri_t e = H5Aexists(obj.get(), name);
+    if (e < 0) fail(std::string("cannot look up attribute ") + object + " " + name + hdf5_detail());
+    if (e == 0) fail(std::string("missing attribute ") + name + " of " + object);
+    Handle attr(H5Aopen(obj.get(), name, H5P_DEFAULT), H5Aclose);
+    if (!attr.valid()) fail(std::string("cannot open attribute ") + object + " " + name + hdf5_detail());
+    return attr;
+  }
+
+  Handle open_dataset(const char* path) const {
+    if (!exists(path)) fail(std::string("missing dataset ") + path);
+    Handle ds(H5Dopen2(file_, path, H5P_DEFAULT), H5Dclose);
+    if (!ds.valid()) fail(std::string("cannot open dataset ") + path + hdf5_detail());
+    return ds;
+  }
+
+  // Attribute `name` of `object`: a T scalar (n == 0) or a one-dimensional T [n] into v[0..n).
+  template <typename T>
+  void attribute(const char* object, const char* name, T* v, hsize_t n = 0) const {
+    Handle attr = open_attribute(object, name);
+    Handle type(H5Aget_type(attr.get()), H5Tclose);
+    Handle space(H5Aget_space(attr.get()), H5Sclose);
+    const std::string expected = std::string(Type<T>::name) + (n == 0 ? " scalar" : " [" + std::to_string(n) + "]");
+    if (!type.valid() || !space.valid() || !is_type<T>(type.get()) || !has_shape(space.get(), n))
+      fail(std::string("attribute ") + object + " " + name + " is " + describe(type.get(), space.get()) +
+           "; expected " + expected);
+    if (H5Aread(attr.get(), Type<T>::mem(), v) < 0)
+      fail(std::string("cannot read attribute ") + object + " " + name + hdf5_detail());
+  }
+
+  // A fixed-length string attribute, scalar, at most kMaxStringBytes; read up to its first NUL.
+  std::string string_attribute(const char* object, const char* name) const {
+    Handle attr = open_attribute(object, name);
+    Handle type(H5Aget_type(attr.get()), H5Tclose);
+    Handle space(H5Aget_space(attr.get()), H5Sclose);
+    const std::string what = std::string("attribute ") + object + " " + name;
+    const std::size_t size = string_size(type.get(), space.get(), what);
+    std::string buf(size, '\0');
+    if (H5Aread(attr.get(), type.get(), buf.data()) < 0) fail("cannot read " + what + hdf5_detail());
+    return buf.c_str();
+  }
+
+  // A fixed-length string dataset, scalar, at most kMaxStringBytes; read up to its first NUL.
+  std::string string_dataset(const char* path) const {
+    Handle ds = open_dataset(path);
+    Handle type(H5Dget_type(ds.get()), H5Tclose);
+    Handle space(H5Dget_space(ds.get()), H5Sclose);
+    const std::size_t size = string_size(type.get(), space.get(), path);
+    std::string buf(size, '\0');
+    if (H5Dread(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
+      fail(std::string("cannot read ") + path + hdf5_detail());
+    return buf.c_str();
+  }
+
+  // Dimensions of dataset `ds` (at `path`) after checking that its elements are T, its rank is
+  // `rank` (0: scalar) and that its T elements would fit into the file; `expected` says what
+  // the caller expects ("N x 3"), for the message.
+  template <typename T>
+  std::vector<hsize_t> dims(hid_t ds, const char* path, int rank, const std::string& expected) const {
+    Handle type(H5Dget_type(ds), H5Tclose);
+    Handle space(H5Dget_space(ds), H5Sclose);
+    const auto wrong = [&] {
+      fail(std::string(path) + " is " + describe(type.get(), space.get()) + "; expected " + Type<T>::name + " " +
+           expected);
+    };
+    if (!type.valid() || !space.valid() || !is_type<T>(type.get())) wrong();
+    const H5S_class_t cls = H5Sget_simple_extent_type(space.get());
+    if (rank == 0 ? cls != H5S_SCALAR : (cls != H5S_SIMPLE || H5Sget_simple_extent_ndims(space.get()) != rank)) wrong();
+    std::vector<hsize_t> d(static_cast<std::size_t>(rank));
+    if (rank > 0 && H5Sget_simple_extent_dims(space.get(), d.data(), nullptr) != rank) wrong();
+    // Element by element, so that the product cannot overflow: count * sizeof(T) <= file size.
+    uint64_t bytes = sizeof(T);
+    for (hsize_t x : d) {
+      if (x != 0 && bytes > file_size_ / x)
+        fail(std::string(path) + " is " + describe(type.get(), space.get()) + ", larger than the file (" +
+             std::to_string(file_size_) + " bytes)");
+      bytes *= x;
+    }
+    if (bytes > file_size_)
+      fail(std::string(path) + " is larger than the file (" + std::to_string(file_size_) + " bytes)");
+    return d;
+  }
+
+  // Reads dataset `ds` whole into `dest`, which holds the product of `d` elements of T (from dims()).
+  template <typename T>
+  void read(hid_t ds, const char* path, const std::vector<hsize_t>& d, void* dest) const {
+    std::size_t count = 1;
+    for (hsize_t x : d) count *= static_cast<std::size_t>(x);
+    if (count > 0 && H5Dread(ds, Type<T>::mem(), H5S_ALL, H5S_ALL, H5P_DEFAULT, dest) < 0)
+      fail(std::string("cannot read ") + path + hdf5_detail());
+  }
+
+  uint64_t file_size() const { return file_size_; }
+
+ private:
+  static bool has_shape(hid_t space, hsize_t n) {
+    if (n == 0) return H5Sget_simple_extent_type(space) == H5S_SCALAR;
+    hsize_t dim = 0;
+    return H5Sget_simple_extent_type(space) == H5S_SIMPLE && H5Sget_simple_extent_ndims(space) == 1 &&
+           H5Sget_simple_extent_dims(space, &dim, nullptr) == 1 && dim == n;
+  }
+
+  static std::string describe(hid_t type, hid_t space) {
+    return describe_type(type) + " " + (space < 0 ? std::string("of an unreadable dataspace") : describe_space(space));
+  }
+
+  std::size_t string_size(hid_t type, hid_t space, const std::string& what) const {
+    const bool fixed = type >= 0 && H5Tget_class(type) == H5T_STRING && H5Tis_variable_str(type) == 0;
+    const std::size_t size = fixed ? H5Tget_size(type) : 0;
+    if (!fixed || space < 0 || H5Sget_simple_extent_type(space) != H5S_SCALAR || size == 0 || size > kMaxStringBytes)
+      fail(what + " is " + describe(type, space) + "; expected a fixed-length string scalar of at most " +
+           std::to_string(kMaxStringBytes) + " bytes");
+    return size;
+  }
+
+  hid_t file_;
+  std::string prefix_;
+  uint64_t file_size_ = 0;
+};
 
 }  // namespace segwave::hdf5_support

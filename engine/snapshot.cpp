@@ -205,105 +205,44 @@ std::string inconsistency(const SimulationState& s) {
 
 // ---------------------------------------------------------------- reading
 
+// The checked reader (engine/hdf5_support.h): type, rank, shape and size of every item checked
+// before it is read.
 class Reader {
  public:
-  Reader(hid_t file, const fs::path& path) : file_(file), path_(path) {}
+  Reader(hid_t file, const fs::path& path) : in_(file, prefix(path)) {}
 
-  [[noreturn]] void fail(const std::string& reason) const { throw SnapshotError(prefix(path_) + reason); }
+  [[noreturn]] void fail(const std::string& reason) const { in_.fail(reason); }
 
   // Scalar (n == 0) or one-dimensional [n] attribute of `object`.
   template <typename T>
   void attribute(const char* object, const char* name, T* v, hsize_t n = 0) const {
-    Handle attr = open_attribute(object, name);
-    Handle type(H5Aget_type(attr.get()), H5Tclose);
-    Handle space(H5Aget_space(attr.get()), H5Sclose);
-    hsize_t dim = 0;
-    const bool ok_shape = n == 0 ? H5Sget_simple_extent_type(space.get()) == H5S_SCALAR
-                                 : H5Sget_simple_extent_ndims(space.get()) == 1 &&
-                                       H5Sget_simple_extent_dims(space.get(), &dim, nullptr) == 1 && dim == n;
-    if (!type.valid() || H5Tget_class(type.get()) != Type<T>::cls || H5Tget_size(type.get()) != sizeof(T) || !ok_shape)
-      fail(std::string("attribute ") + object + " " + name + " is not " + Type<T>::name +
-           (n == 0 ? " scalar" : " [" + std::to_string(n) + "]"));
-    if (H5Aread(attr.get(), Type<T>::mem(), v) < 0)
-      fail(std::string("cannot read attribute ") + object + " " + name + hdf5_detail());
+    in_.attribute(object, name, v, n);
   }
 
   std::string string_attribute(const char* object, const char* name) const {
-    Handle attr = open_attribute(object, name);
-    Handle type(H5Aget_type(attr.get()), H5Tclose);
-    if (!type.valid() || H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get()) != 0 ||
-        H5Tget_size(type.get()) == 0 || H5Tget_size(type.get()) > 65536)
-      fail(std::string("attribute ") + object + " " + name + " is not a fixed-length string");
-    std::string buf(H5Tget_size(type.get()), '\0');
-    if (H5Aread(attr.get(), type.get(), buf.data()) < 0)
-      fail(std::string("cannot read attribute ") + object + " " + name + hdf5_detail());
-    return buf.c_str();
+    return in_.string_attribute(object, name);
   }
 
-  // Dimensions of dataset `path` after checking its element type and rank.
+  // Dimensions of dataset `path` after checking its element type, rank and size.
   template <typename T>
   std::vector<hsize_t> dims(const char* path, int rank) const {
-    Handle ds = open_dataset(path);
-    return dims_of<T>(ds.get(), path, rank);
+    Handle ds = in_.open_dataset(path);
+    return in_.dims<T>(ds.get(), path, rank, rank == 1 ? "[N]" : "[N, 3]");
   }
 
   // Reads dataset `path` of `rank` whose leading dimension is the particle count `n` (and the
   // second, for rank 2, is 3).
   template <typename T>
   void read(const char* path, int rank, std::size_t n, void* dest) const {
-    Handle ds = open_dataset(path);
-    const std::vector<hsize_t> d = dims_of<T>(ds.get(), path, rank);
+    Handle ds = in_.open_dataset(path);
+    const std::vector<hsize_t> d = in_.dims<T>(ds.get(), path, rank, rank == 1 ? "[N]" : "[N, 3]");
     if (d[0] != n || (rank == 2 && d[1] != 3))
       fail(std::string(path) + " has the wrong shape: expected [" + std::to_string(n) + (rank == 2 ? ", 3]" : "]"));
-    if (n > 0 && H5Dread(ds.get(), Type<T>::mem(), H5S_ALL, H5S_ALL, H5P_DEFAULT, dest) < 0)
-      fail(std::string("cannot read ") + path + hdf5_detail());
+    in_.read<T>(ds.get(), path, d, dest);
   }
 
  private:
-  bool exists(const std::string& path) const {
-    std::size_t at = 0;
-    while (at != std::string::npos) {
-      at = path.find('/', at + 1);
-      const htri_t e = H5Lexists(file_, path.substr(0, at).c_str(), H5P_DEFAULT);
-      if (e < 0) fail("cannot look up " + path.substr(0, at) + hdf5_detail());
-      if (e == 0) return false;
-    }
-    return true;
-  }
-
-  Handle open_attribute(const char* object, const char* name) const {
-    if (!exists(object)) fail(std::string("missing group ") + object + ": not a segwave snapshot");
-    Handle obj(H5Oopen(file_, object, H5P_DEFAULT), H5Oclose);
-    if (!obj.valid()) fail(std::string("cannot open ") + object + hdf5_detail());
-    const htri_t e = H5Aexists(obj.get(), name);
-    if (e <= 0) fail(std::string("missing attribute ") + name + " of " + object);
-    Handle attr(H5Aopen(obj.get(), name, H5P_DEFAULT), H5Aclose);
-    if (!attr.valid()) fail(std::string("cannot open attribute ") + object + " " + name + hdf5_detail());
-    return attr;
-  }
-
-  Handle open_dataset(const char* path) const {
-    if (!exists(path)) fail(std::string("missing dataset ") + path);
-    Handle ds(H5Dopen2(file_, path, H5P_DEFAULT), H5Dclose);
-    if (!ds.valid()) fail(std::string("cannot open dataset ") + path + hdf5_detail());
-    return ds;
-  }
-
-  template <typename T>
-  std::vector<hsize_t> dims_of(hid_t ds, const char* path, int rank) const {
-    Handle type(H5Dget_type(ds), H5Tclose);
-    if (!type.valid() || H5Tget_class(type.get()) != Type<T>::cls || H5Tget_size(type.get()) != sizeof(T))
-      fail(std::string(path) + " is not " + Type<T>::name);
-    Handle space(H5Dget_space(ds), H5Sclose);
-    if (H5Sget_simple_extent_ndims(space.get()) != rank || H5Sget_simple_extent_type(space.get()) != H5S_SIMPLE)
-      fail(std::string(path) + " is not " + std::to_string(rank) + "-dimensional");
-    std::vector<hsize_t> d(static_cast<std::size_t>(rank));
-    H5Sget_simple_extent_dims(space.get(), d.data(), nullptr);
-    return d;
-  }
-
-  hid_t file_;
-  const fs::path& path_;
+  hdf5_support::CheckedReader<SnapshotError> in_;
 };
 
 std::atomic<uint64_t> g_files_opened{0};
