@@ -199,6 +199,11 @@ void refuse_foreign_or_newer(const fs::path& path, int64_t app_id, int64_t versi
   if ((app_id != 0 && app_id != kApplicationId) || (app_id == 0 && (version != 0 || objects != 0)))
     throw DatabaseError(path.string() + " is not a segwave results database (application_id " +
                         std::to_string(app_id) + ", schema version " + std::to_string(version) + ")");
+  // No segwave writes a negative version: a damaged header (migrating from it would index the
+  // migrations out of range).
+  if (version < 0)
+    throw DatabaseError(path.string() + " has schema version " + std::to_string(version) +
+                        ": not a version segwave writes (a damaged file; `study reindex` rebuilds it)");
   if (version > kKnownVersion)
     throw DatabaseError(path.string() + " has schema version " + std::to_string(version) +
                         "; this segwave understands up to " + std::to_string(kKnownVersion) + ": upgrade segwave");
@@ -487,6 +492,9 @@ void Database::migrate() {
   if (schema_version() == kSchemaVersion && registry_columns_present()) return;
   Transaction tx(*this);
   const int version = schema_version();  // again, under the write lock: another process may have migrated
+  if (version < 0)
+    throw DatabaseError(path_.string() + " has schema version " + std::to_string(version) +
+                        ": not a version segwave writes (a damaged file; `study reindex` rebuilds it)");
   if (version > kKnownVersion)
     throw DatabaseError(path_.string() + " has schema version " + std::to_string(version) +
                         "; this segwave understands up to " + std::to_string(kKnownVersion) + ": upgrade segwave");
