@@ -1,6 +1,8 @@
 #include "params.h"
 
+#include <cctype>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <stdexcept>
 #include <type_traits>
@@ -71,6 +73,15 @@ void visit_params(P& p, Visit&& visit) {
   visit("observe.front.min_excess", p.observe.front.min_excess);
 }
 
+// A value as quoted in a message: at most 60 characters, control and non-ASCII bytes as '?'
+// (a damaged file may hold anything, also megabytes on one line).
+std::string shown(const std::string& text) {
+  std::string out = text.substr(0, 60);
+  for (char& c : out)
+    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+  return text.size() > 60 ? out + "..." : out;
+}
+
 std::string to_text(double v) { return num(v); }
 std::string to_text(int64_t v) { return num(v); }
 std::string to_text(uint64_t v) { return num(v); }
@@ -86,20 +97,33 @@ void from_text(const std::string& key, const std::string& text, double& v) {
   } catch (const std::exception&) {
     used = 0;
   }
-  if (used != text.size()) throw std::invalid_argument(key + " = " + text + ": not a number");
+  if (text.empty() || used != text.size()) throw std::invalid_argument(key + " = " + shown(text) + ": not a number");
 }
 template <typename Int>
 void from_text_int(const std::string& key, const std::string& text, Int& v) {
   std::size_t used = 0;
   long long x = 0;
   unsigned long long ux = 0;
+  // Digits only after an optional sign (stoull would take "-1" for 2^64 - 1, and both skip
+  // leading blanks); the value must fit the field (a cast would wrap 4294967297 to 1).
+  const bool plain = !text.empty() && (std::isdigit(static_cast<unsigned char>(text[0])) ||
+                                       (text[0] == '-' && !std::is_unsigned_v<Int>));
   try {
-    if constexpr (std::is_unsigned_v<Int>) ux = std::stoull(text, &used);
-    else x = std::stoll(text, &used);
+    if (plain) {
+      if constexpr (std::is_unsigned_v<Int>) ux = std::stoull(text, &used);
+      else x = std::stoll(text, &used);
+    }
   } catch (const std::exception&) {
     used = 0;
   }
-  if (used != text.size() || text.empty()) throw std::invalid_argument(key + " = " + text + ": not an integer");
+  if (!plain || used != text.size()) throw std::invalid_argument(key + " = " + shown(text) + ": not an integer");
+  const bool fits = std::is_unsigned_v<Int> ? ux <= std::numeric_limits<Int>::max()
+                                            : x >= static_cast<long long>(std::numeric_limits<Int>::min()) &&
+                                                  x <= static_cast<long long>(std::numeric_limits<Int>::max());
+  if (!fits)
+    throw std::invalid_argument(key + " = " + shown(text) + ": out of range (" +
+                                std::to_string(std::numeric_limits<Int>::min()) + " to " +
+                                std::to_string(std::numeric_limits<Int>::max()) + ")");
   if constexpr (std::is_unsigned_v<Int>) v = static_cast<Int>(ux);
   else v = static_cast<Int>(x);
 }
@@ -107,16 +131,16 @@ void from_text(const std::string& key, const std::string& text, int64_t& v) { fr
 void from_text(const std::string& key, const std::string& text, uint64_t& v) { from_text_int(key, text, v); }
 void from_text(const std::string& key, const std::string& text, int& v) { from_text_int(key, text, v); }
 void from_text(const std::string& key, const std::string& text, bool& v) {
-  if (text != "true" && text != "false") throw std::invalid_argument(key + " = " + text + ": not true or false");
+  if (text != "true" && text != "false") throw std::invalid_argument(key + " = " + shown(text) + ": not true or false");
   v = text == "true";
 }
 void from_text(const std::string& key, const std::string& text, Integrator& v) {
   (void)key;
-  v = integrator_from_name(text);
+  v = integrator_from_name(shown(text));  // a long or binary value is quoted cut short; it matches no name
 }
 void from_text(const std::string& key, const std::string& text, WallFriction& v) {
   (void)key;
-  v = wall_friction_from_name(text);
+  v = wall_friction_from_name(shown(text));
 }
 
 }  // namespace
@@ -139,8 +163,9 @@ SimulationParams params_from_canonical_text(const std::string& text) {
     pos = end + 1;
     if (line.empty()) continue;
     const std::size_t eq = line.find(" = ");
-    if (eq == std::string::npos) throw std::invalid_argument("parameter text: malformed line \"" + line + "\"");
-    kv[line.substr(0, eq)] = line.substr(eq + 3);
+    if (eq == std::string::npos) throw std::invalid_argument("parameter text: malformed line \"" + shown(line) + "\"");
+    if (!kv.emplace(line.substr(0, eq), line.substr(eq + 3)).second)
+      throw std::invalid_argument("parameter text: key " + shown(line.substr(0, eq)) + " repeated");
   }
   SimulationParams p;
   visit_params(p, [&](const std::string& key, auto& field) {
@@ -149,7 +174,7 @@ SimulationParams params_from_canonical_text(const std::string& text) {
     from_text(key, it->second, field);
     kv.erase(it);
   });
-  if (!kv.empty()) throw std::invalid_argument("parameter text: unknown key " + kv.begin()->first);
+  if (!kv.empty()) throw std::invalid_argument("parameter text: unknown key " + shown(kv.begin()->first));
   return p;
 }
 

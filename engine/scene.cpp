@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <stdexcept>
 #include <vector>
@@ -13,14 +14,31 @@ namespace segwave {
 namespace {
 double sphere_volume(double d) { return std::numbers::pi / 6.0 * d * d * d; }
 
+std::string count_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+
 // Lattice sites with nearest-neighbour distance `spacing` inside the cylinder of radius
 // `reach` and z in [z_lo, z_hi], lowest (y) first, ties broken by z then x.
+// Lattice cells the builder may walk: a drum of 1 m radius and length filled with 2 mm spheres
+// has about 2.4e8; far more means a drum thousands of particle diameters wide (a huge number in
+// a sweep or parameter file), which would take hours and gigabytes before failing.
+constexpr double kMaxLatticeCells = 1e9;
+
 std::vector<Vec3> lattice_sites(bool fcc, double spacing, double reach, double z_lo, double z_hi) {
   const double a = fcc ? std::sqrt(2.0) * spacing : spacing;  // cubic cell edge
   const std::vector<Vec3> basis = fcc ? std::vector<Vec3>{{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}}
                                       : std::vector<Vec3>{{0, 0, 0}};
-  const int nxy = static_cast<int>(std::ceil(2.0 * reach / a)) + 1;
-  const int nz = static_cast<int>(std::ceil((z_hi - z_lo) / a)) + 1;
+  // In double first: the int conversions below are only defined for counts an int holds.
+  const double cells_xy = std::ceil(2.0 * reach / a) + 1, cells_z = std::ceil((z_hi - z_lo) / a) + 1;
+  if (!(cells_xy * cells_xy * cells_z * static_cast<double>(basis.size()) <= kMaxLatticeCells))
+    throw std::invalid_argument("scene: the drum is " + count_text(cells_xy) + " x " + count_text(cells_xy) + " x " +
+                                count_text(cells_z) +
+                                " placement lattice cells of a particle's diameter, more than the builder walks (1e9)");
+  const int nxy = static_cast<int>(cells_xy);
+  const int nz = static_cast<int>(cells_z);
   std::vector<Vec3> sites;
   for (int iy = 0; iy < nxy; ++iy)
     for (int iz = 0; iz < nz; ++iz)
@@ -44,18 +62,34 @@ ParticleCounts particle_counts(const SimulationParams& p) {
   const double v_small = sphere_volume(sc.species[kSmall].diameter);
   const double v_large = sphere_volume(sc.species[kLarge].diameter);
   ParticleCounts c;
+  // The counts in double first: llround of a count beyond int64 is undefined.
+  double small = 0, large = 0;
   if (sc.n_small > 0 && sc.n_large > 0) {
-    c = {sc.n_small, sc.n_large};
+    small = static_cast<double>(sc.n_small);
+    large = static_cast<double>(sc.n_large);
   } else if (sc.n_total > 0) {
     // Equal bed volumes: n_s v_s = n_l v_l, n_s + n_l = n_total.
-    c.large = std::llround(static_cast<double>(sc.n_total) / (1.0 + v_large / v_small));
-    c.small = sc.n_total - c.large;
+    large = static_cast<double>(sc.n_total) / (1.0 + v_large / v_small);
   } else {
     // Each half of the drum holds a bed of fill_fraction of its volume at solid_fraction.
     const double half_volume = std::numbers::pi * p.drum.radius * p.drum.radius * 0.5 * p.drum.length;
     const double solid = sc.fill_fraction * half_volume * sc.solid_fraction;
-    c.small = std::llround(solid / v_small);
-    c.large = std::llround(solid / v_large);
+    small = solid / v_small;
+    large = solid / v_large;
+  }
+  const double total = sc.n_total > 0 && !(sc.n_small > 0 && sc.n_large > 0) ? static_cast<double>(sc.n_total)
+                                                                              : small + large;
+  if (!(total <= static_cast<double>(kMaxParticles)))
+    throw std::invalid_argument("scene: " + count_text(total) + " particles, more than a scene may hold (" +
+                                count_text(static_cast<double>(kMaxParticles)) + ")");
+  if (sc.n_small > 0 && sc.n_large > 0) {
+    c = {sc.n_small, sc.n_large};
+  } else if (sc.n_total > 0) {
+    c.large = std::llround(large);
+    c.small = sc.n_total - c.large;
+  } else {
+    c.small = std::llround(small);
+    c.large = std::llround(large);
   }
   if (c.small <= 0 || c.large <= 0)
     throw std::invalid_argument("scene: particle counts small = " + std::to_string(c.small) + ", large = " +

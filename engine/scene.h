@@ -14,8 +14,12 @@ struct ParticleCounts {
   int64_t large = 0;
 };
 
+// Most particles a scene may hold (about 100 GB of state and neighbour list): a count beyond it
+// is a mistake (or a damaged file), refused before anything is allocated for it.
+inline constexpr int64_t kMaxParticles = 100'000'000;
+
 // Counts from SceneParams (see the comment there); throws std::invalid_argument if a
-// species count is zero or the drum cannot hold them.
+// species count is zero, the total exceeds kMaxParticles or the drum cannot hold them.
 ParticleCounts particle_counts(const SimulationParams& p);
 
 // Places the particles without overlap on a jittered cubic lattice, filled from the bottom:

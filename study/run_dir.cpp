@@ -94,6 +94,29 @@ std::string read_text_file(const std::filesystem::path& path) {
   return ss.str();
 }
 
+SimulationParams read_params_file(const std::filesystem::path& path) {
+  const std::string where = path.string() + ": ";
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw std::invalid_argument(where + (std::filesystem::exists(path, ec) ? "not a regular file" : "no such file") +
+                                "; expected the run's parameter file");
+  std::ifstream in(path, std::ios::binary);
+  std::string text(kMaxParamsFileBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (in.bad() || (!in && !in.eof())) throw std::invalid_argument(where + "cannot read the run's parameter file");
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxParamsFileBytes)
+    throw std::invalid_argument(where + "larger than " + std::to_string(kMaxParamsFileBytes) +
+                                " bytes; a parameter file is a few kilobytes of canonical parameter text");
+  try {
+    SimulationParams p = params_from_canonical_text(text);
+    validate(p);
+    return p;
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(where + e.what());
+  }
+}
+
 void prepare_run_dir(const std::filesystem::path& run_dir, const SimulationParams& params) {
   const std::filesystem::path file = run_dir / kParamsFile;
   const std::string text = canonical_text(params);

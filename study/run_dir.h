@@ -60,6 +60,12 @@ class RunLock {
 void write_file_atomic(const std::filesystem::path& path, const std::string& text);
 std::string read_text_file(const std::filesystem::path& path);
 
+// Reads a run's params.txt: at most kMaxParamsFileBytes of canonical parameter text
+// (params_from_canonical_text: every key once, each value of its type and range) of valid
+// parameters (validate()). Throws std::invalid_argument naming the file and the problem.
+inline constexpr std::size_t kMaxParamsFileBytes = 64 * 1024;
+SimulationParams read_params_file(const std::filesystem::path& path);
+
 // Creates the directory with its params.txt, or checks that an existing one holds exactly
 // these parameters (std::runtime_error naming the file otherwise).
 void prepare_run_dir(const std::filesystem::path& run_dir, const SimulationParams& params);

@@ -115,6 +115,7 @@ const KeySpec kKeys[] = {
 constexpr int kMaxReplicas = 10000;
 constexpr std::size_t kMaxValuesPerAxis = 10000;
 constexpr std::size_t kMaxRuns = 100000;
+constexpr double kMaxRunSteps = 1e12;
 constexpr std::size_t kMaxReportedErrors = 20;
 
 const KeySpec* find_key(std::string_view path) {
@@ -1072,6 +1073,14 @@ std::map<std::string, std::string> Loader::base_parameters() const {
 // Checks of one grid point (ratio and axis values) that the engine's validate() leaves out.
 void Loader::check_grid_point(const Sweep& s, const SimulationParams& p, const AxisValues& axes) const {
   check_stability(p, axes);
+  // A step count far beyond any run (1e12 steps of the paper scene: decades), so that counts
+  // derived from it (total steps, samples, checkpoints) stay exact in an int64.
+  const bool present[kNumSpecies] = {true, true};
+  const double dt = derive_constants(p, present).dt;
+  if (!(s.run.duration / dt <= kMaxRunSteps))
+    fail(where("run.duration"), "run.duration = " + show(s.run.duration) + " s is " + brief(s.run.duration / dt) +
+                                    " steps of dt = " + brief(dt) + " s; allowed: at most " + brief(kMaxRunSteps) +
+                                    " steps" + axes_context(axes));
   if (const double si = p.observe.sample_interval; s.run.plateau_end - s.run.plateau_start < si) {
     const Place at = where("run.plateau_start").line ? where("run.plateau_start") : where("run.plateau_end");
     fail(at, "the q_inf window [run.plateau_start, run.plateau_end] = [" + show(s.run.plateau_start) + ", " +

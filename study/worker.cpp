@@ -83,14 +83,6 @@ class RunLog {
   std::ofstream out_;
 };
 
-std::string read_file(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument(path.string() + ": cannot read the run's parameter file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 double unix_time() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
@@ -169,7 +161,7 @@ int run_worker(const JobSpec& job) {
   check_job(job);
   const JobSettings& o = job.settings;
   const RunDir dir(job.run_dir);
-  SimulationParams params = params_from_canonical_text(read_file(dir.params()));
+  SimulationParams params = read_params_file(dir.params());
   params.numerics.threads = job.threads;
   validate(params);
   const std::string hash = params_hash(params);

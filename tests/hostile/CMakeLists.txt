@@ -6,6 +6,7 @@ add_executable(segwave_hostile_tests
   test_hostile_checkpoint.cpp
   test_hostile_snapshot.cpp
   test_hostile_database.cpp
+  test_hostile_text.cpp
 )
 target_include_directories(segwave_hostile_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../db)
 target_link_libraries(segwave_hostile_tests PRIVATE segwave_engine segwave_db segwave_study hdf5::hdf5
