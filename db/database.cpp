@@ -179,6 +179,21 @@ class Statement {
     const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt_, col));
     return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(stmt_, col))) : std::string();
   }
+  // A runs.status column: a name outside the five (past the CHECK constraint: a damaged page,
+  // another program) is a damaged file, reported as such, the value quoted cut short.
+  RunStatus status(int col) const {
+    const std::string name = text(col);
+    try {
+      return run_status_from_name(name);
+    } catch (const std::invalid_argument&) {
+      std::string shown = name.substr(0, 40);
+      for (char& c : shown)
+        if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+      throw DatabaseError("runs.status = '" + shown + (name.size() > 40 ? "...'" : "'") +
+                          ": not a run status (allowed: pending, running, done, failed, interrupted): a damaged "
+                          "database; `study reindex` rebuilds it" + where(path_));
+    }
+  }
 
  private:
   Statement& check(int rc) {
@@ -355,7 +370,7 @@ RunRow read_run(const Statement& s) {
   r.seed = static_cast<uint64_t>(s.integer(3));
   r.axes_json = s.text(4);
   r.params_text = s.text(5);
-  r.status = run_status_from_name(s.text(6));
+  r.status = s.status(6);
   r.error = s.text(7);
   r.step = s.integer(8);
   r.total_steps = s.integer(9);
@@ -924,7 +939,7 @@ std::vector<StatusRow> Database::query_status(const RunKeys& keys) const {
     r.key = s.text(0);
     r.density_ratio = s.real(1);
     r.replica = s.integer(2);
-    r.status = run_status_from_name(s.text(3));
+    r.status = s.status(3);
     r.step = s.integer(4);
     r.total_steps = s.integer(5);
     r.time = s.real(6);

@@ -73,13 +73,21 @@ inline std::vector<Flipped> bit_flips(const std::vector<char>& bytes, int count,
   return out;
 }
 
-// A fresh scratch directory per test, removed afterwards.
+// A fresh scratch directory per test, removed afterwards. In /dev/shm where there is one: the
+// corpus writes thousands of small files, and the database opens fsync (on a disk under load
+// that alone took most of the time).
+inline fs::path scratch_root() {
+  std::error_code ec;
+  if (fs::is_directory("/dev/shm", ec) && ::access("/dev/shm", W_OK) == 0) return "/dev/shm";
+  return fs::temp_directory_path();
+}
+
 class Scratch : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("segwave-hostile-" + std::string(info->test_suite_name()) + "-" +
-                                        info->name() + "-" + std::to_string(::getpid()));
+    dir_ = scratch_root() / ("segwave-hostile-" + std::string(info->test_suite_name()) + "-" + info->name() + "-" +
+                             std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

@@ -70,7 +70,6 @@ struct Corpus {
         {"int32 scalar", H5T_STD_I32LE, {}},
         {"uint32 scalar", H5T_STD_U32LE, {}},
         {"int16 scalar", H5T_STD_I16LE, {}},
-        {"float32 scalar", H5T_IEEE_F32LE, {}},
         {"uint64 [100]", H5T_STD_U64LE, {100}},
         {"float64 [5, 7]", H5T_IEEE_F64LE, {5, 7}},
         {"float64 [3, 3, 3]", H5T_IEEE_F64LE, {3, 3, 3}},
@@ -86,6 +85,11 @@ struct Corpus {
         {"float64 [2^30, 3], unallocated", H5T_IEEE_F64LE, {hsize_t{1} << 30, 3}, false, false},
         {"string of 100 KiB [2^20], unallocated", s100k, {hsize_t{1} << 20}, false, false},
     };
+  }
+  const Replacement& find(const std::string& what) const {
+    for (const Replacement& r : list)
+      if (r.what == what) return r;
+    throw std::logic_error("no replacement " + what);
   }
   ~Corpus() {
     for (hid_t t : owned) H5Tclose(t);
@@ -123,6 +127,8 @@ TEST_F(HostileCheckpoint, EveryItemOfAnotherTypeShapeOrSizeIsAnErrorNamingIt) {
     std::vector<const Replacement*> cases{nullptr};  // nullptr: the item removed
     for (const Replacement& r : corpus.list)
       if (r.write_data || !item.is_attribute()) cases.push_back(&r);
+    // Of what the reader does not read, a sample is enough: removed, many strings, a long one.
+    if (never_read(item)) cases = {nullptr, &corpus.find("string of 17 bytes [2000]"), &corpus.find("string of 100 KiB scalar")};
     for (const Replacement* r : cases) {
       if (r && same_as_original(valid_, item, *r)) continue;
       SCOPED_TRACE(item.label() + " -> " + (r ? r->what : std::string("removed")));

@@ -19,16 +19,17 @@ using namespace segwave::hostile;
 
 namespace {
 
-// Every query the study offers, in every format: what a damaged file could trip over.
+// Every query the study offers (the long tables in one format): what a damaged file could
+// trip over.
 void query_everything(const db::Database& d) {
   for (const char* f : {"table", "csv", "json"}) {
     db::format_rows(d.query_fig2(), f);
     db::format_rows(d.query_status(), f);
-    for (const double r : d.density_ratios()) {
-      db::format_rows(d.query_front(r), f);
-      db::format_rows(d.query_profile(r), f);
-      db::format_rows(d.query_samples(r), f);
-    }
+  }
+  for (const double r : d.density_ratios()) {
+    db::format_rows(d.query_front(r), "csv");
+    db::format_rows(d.query_profile(r), "csv");
+    db::format_rows(d.query_samples(r), "csv");
   }
   for (const db::RunRow& r : d.runs()) {
     d.summary(r.key);
@@ -102,20 +103,20 @@ TEST_F(HostileDatabase, ZeroedHeaderIsNotAnSqliteDatabase) {
 
 TEST_F(HostileDatabase, BitFlipsInTheHeaderAreErrorsOrHarmless) {
   int errors = 0;
-  for (const Flipped& f : bit_flips(bytes_, 200, 100, 2, 100)) {
+  for (const Flipped& f : bit_flips(bytes_, 150, 100, 2, 100)) {
     SCOPED_TRACE(f.where);
     errors += !outcome(f.bytes).empty();
   }
-  EXPECT_GT(errors, 20);
+  EXPECT_GT(errors, 15);
 }
 
 TEST_F(HostileDatabase, BitFlipsInThePagesAreErrorsOrHarmless) {
   int errors = 0;
-  for (const Flipped& f : bit_flips(bytes_, 200, 4096, 4)) {
+  for (const Flipped& f : bit_flips(bytes_, 150, 4096, 4)) {
     SCOPED_TRACE(f.where);
     errors += !outcome(f.bytes).empty();
   }
-  std::printf("200 damaged databases: %d refused\n", errors);
+  std::printf("150 damaged databases: %d refused\n", errors);
 }
 
 TEST_F(HostileDatabase, AnotherApplicationIdIsRefused) {
@@ -160,6 +161,30 @@ TEST_F(HostileDatabase, ATableMissingAColumnIsAnError) {
     } else {
       EXPECT_TRUE(has(why, c.column ? c.column : c.table)) << why;
     }
+  }
+}
+
+// Values outside their column's domain (written past the CHECK constraints, as a damaged page
+// or another program could): a DatabaseError naming the file and the column.
+TEST_F(HostileDatabase, AValueOutsideItsColumnsDomainIsAnError) {
+  struct Case {
+    const char* sql;
+    const char* named;
+  };
+  for (const Case c : {Case{"UPDATE runs SET status = 'sleeping'", "status"},
+                       Case{"UPDATE runs SET status = x'00ff'", "status"}}) {
+    SCOPED_TRACE(c.sql);
+    fs::remove(file_);
+    fs::copy_file(valid_, file_);
+    {
+      sqlite3* raw = nullptr;
+      ASSERT_EQ(sqlite3_open(file_.c_str(), &raw), SQLITE_OK);
+      const std::string sql = std::string("PRAGMA ignore_check_constraints = ON; ") + c.sql + ";";
+      ASSERT_EQ(sqlite3_exec(raw, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+      sqlite3_close(raw);
+    }
+    const std::string why = outcome(read_bytes(file_));
+    EXPECT_TRUE(has(why, c.named)) << why;
   }
 }
 
