@@ -66,7 +66,11 @@ inline std::vector<Flipped> bit_flips(const std::vector<char>& bytes, int count,
       const std::size_t at = static_cast<std::size_t>(rng() % end);
       const int bit = static_cast<int>(rng() % 8);
       f.bytes[at] = static_cast<char>(f.bytes[at] ^ (1 << bit));
-      f.where += " " + std::to_string(at) + "." + std::to_string(bit);
+      // Appended piece by piece: `" " + std::string&&` trips a false -Wrestrict of GCC 12.
+      f.where += ' ';
+      f.where += std::to_string(at);
+      f.where += '.';
+      f.where += std::to_string(bit);
     }
     out.push_back(std::move(f));
   }
