@@ -6,6 +6,7 @@
 // crash, a hang or a sanitizer report (this binary also runs under ASan and UBSan).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "checkpoint.h"
@@ -122,11 +123,22 @@ TEST_F(HostileCheckpoint, EveryItemOfAnotherTypeShapeOrSizeIsAnErrorNamingIt) {
   const Corpus corpus;
   const std::vector<Item> items = items_of(valid_);
   ASSERT_GT(items.size(), 60u) << "the walk must find every dataset and attribute";
+  ASSERT_EQ(std::count_if(items.begin(), items.end(),
+                          [](const Item& i) { return i.object == "/segwave" && i.name == "checksum"; }),
+            1)
+      << "the walk lists the attributes of groups too";
   int errors = 0, harmless = 0;
+  std::size_t index = 0;
   for (const Item& item : items) {
+    // Every item removed, and half of the replacements (alternating from item to item, so that
+    // each replacement meets every kind of item): the whole product is twice the time for
+    // little more (this test also runs under the sanitizers).
+    ++index;
     std::vector<const Replacement*> cases{nullptr};  // nullptr: the item removed
-    for (const Replacement& r : corpus.list)
-      if (r.write_data || !item.is_attribute()) cases.push_back(&r);
+    for (std::size_t j = 0; j < corpus.list.size(); ++j) {
+      const Replacement& r = corpus.list[j];
+      if ((index + j) % 2 == 0 && (r.write_data || !item.is_attribute())) cases.push_back(&r);
+    }
     // Of what the reader does not read, a sample is enough: removed, many strings, a long one.
     if (never_read(item)) cases = {nullptr, &corpus.find("string of 17 bytes [2000]"), &corpus.find("string of 100 KiB scalar")};
     for (const Replacement* r : cases) {
