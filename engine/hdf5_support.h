@@ -191,7 +191,8 @@ bool is_type(hid_t type) {
 
 // The checked half of reading an HDF5 file: before any H5Aread or H5Dread, the item's type class,
 // element size, rank and dimensions are compared with what the caller expects, strings are
-// fixed-length, scalar and at most kMaxStringBytes, and every array fits into the file, so that
+// fixed-length, scalar and at most kMaxStringBytes, every array fits into the file and keeps its
+// data in it, contiguous (no chunks, external raw data or virtual mappings), so that
 // a damaged or hostile file can make a read fail but never write past a buffer or allocate more
 // than the file holds. Every object on a path must be a hard link of the file (no soft or
 // external links: the data of another file or another item is not this item). Failures throw
@@ -276,6 +277,7 @@ class CheckedReader {
     Handle type(H5Dget_type(ds.get()), H5Tclose);
     Handle space(H5Dget_space(ds.get()), H5Sclose);
     const std::size_t size = string_size(type.get(), space.get(), path);
+    check_storage(ds.get(), path);
     std::string buf(size, '\0');
     if (H5Dread(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) < 0)
       fail(std::string("cannot read ") + path + hdf5_detail());
@@ -294,6 +296,7 @@ class CheckedReader {
            expected);
     };
     if (!type.valid() || !space.valid() || !is_type<T>(type.get())) wrong();
+    check_storage(ds, path);
     const H5S_class_t cls = H5Sget_simple_extent_type(space.get());
     if (rank == 0 ? cls != H5S_SCALAR : (cls != H5S_SIMPLE || H5Sget_simple_extent_ndims(space.get()) != rank)) wrong();
     std::vector<hsize_t> d(static_cast<std::size_t>(rank));
@@ -323,6 +326,22 @@ class CheckedReader {
   uint64_t file_size() const { return file_size_; }
 
  private:
+  // A dataset's data lies in this file as segwave writes it: contiguous (or compact), no
+  // external raw-data files and no virtual mapping (both read other files), no chunks (whose
+  // declared size, not the dataset's, sets what HDF5 allocates, and whose filters inflate).
+  void check_storage(hid_t ds, const char* path) const {
+    Handle dcpl(H5Dget_create_plist(ds), H5Pclose);
+    const H5D_layout_t layout = dcpl.valid() ? H5Pget_layout(dcpl.get()) : H5D_LAYOUT_ERROR;
+    if (layout != H5D_CONTIGUOUS && layout != H5D_COMPACT)
+      fail(std::string(path) + " is stored " +
+           (layout == H5D_CHUNKED   ? "in chunks"
+            : layout == H5D_VIRTUAL ? "as a virtual dataset"
+                                    : "in an unknown layout") +
+           "; segwave files hold contiguous datasets");
+    if (H5Pget_external_count(dcpl.get()) != 0)
+      fail(std::string(path) + " keeps its data in external files; segwave files hold their data themselves");
+  }
+
   static bool has_shape(hid_t space, hsize_t n) {
     if (n == 0) return H5Sget_simple_extent_type(space) == H5S_SCALAR;
     hsize_t dim = 0;

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -204,6 +205,42 @@ inline bool same_as_original(const std::filesystem::path& file, const Item& item
   H5Tclose(type);
   H5Sclose(space);
   return same;
+}
+
+// Rewrites dataset `path` with the same type, shape and values but stored otherwise: in chunks
+// (deflated), or with its raw data in the external file `external` (written here).
+enum class Storage { chunked, external };
+inline void restore_as(const std::filesystem::path& file, const std::string& path, Storage storage,
+                       const std::filesystem::path& external) {
+  quiet_hdf5();
+  std::vector<char> data;
+  std::vector<hsize_t> dims;
+  hid_t type = -1;
+  {
+    Id f(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, "open " + file.string());
+    Id ds(H5Dopen2(f.get(), path.c_str(), H5P_DEFAULT), H5Dclose, "open " + path);
+    type = H5Dget_type(ds.get());
+    Id space(H5Dget_space(ds.get()), H5Sclose, "space of " + path);
+    dims.resize(static_cast<std::size_t>(H5Sget_simple_extent_ndims(space.get())));
+    H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
+    data.resize(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space.get())) * H5Tget_size(type));
+    h5_check(H5Dread(ds.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()), "read " + path);
+  }
+  remove_item(file, {path, ""});
+  Id f(H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose, "open " + file.string());
+  Id space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose, "dataspace");
+  Id dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "dcpl");
+  if (storage == Storage::chunked) {
+    h5_check(H5Pset_chunk(dcpl.get(), static_cast<int>(dims.size()), dims.data()), "chunks");
+    h5_check(H5Pset_deflate(dcpl.get(), 6), "deflate");
+  } else {
+    std::ofstream(external, std::ios::binary).write(data.data(), static_cast<std::streamsize>(data.size()));
+    h5_check(H5Pset_external(dcpl.get(), external.c_str(), 0, data.size()), "external storage");
+  }
+  Id ds(H5Dcreate2(f.get(), path.c_str(), type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), H5Dclose,
+        "create " + path);
+  h5_check(H5Dwrite(ds.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()), "write " + path);
+  H5Tclose(type);
 }
 
 // A fixed-length string type of `size` bytes (owned by the returned Id).

@@ -183,6 +183,25 @@ TEST_F(HostileCheckpoint, LinksInPlaceOfDatasetsAreRefused) {
   }
 }
 
+// The same values stored otherwise: in another file (external raw data: the reader must not read
+// other files), in deflated chunks (whose sizes and filters are the file's to declare).
+TEST_F(HostileCheckpoint, DatasetsStoredInChunksOrOutsideTheFileAreRefused) {
+  for (const std::string& path : {std::string("/particles/all/position/value"), std::string("/observables/time")}) {
+    SCOPED_TRACE(path);
+    write_bytes(file_, bytes_);
+    restore_as(file_, path, Storage::chunked, {});
+    const std::string why = outcome(file_);
+    EXPECT_TRUE(has(why, path + " is stored in chunks")) << why;
+  }
+  for (const std::string& path : {std::string("/particles/all/position/value"), std::string("/segwave/params")}) {
+    SCOPED_TRACE(path);
+    write_bytes(file_, bytes_);
+    restore_as(file_, path, Storage::external, dir_ / "raw.bin");
+    const std::string why = outcome(file_);
+    EXPECT_TRUE(has(why, path + " keeps its data in external files")) << why;
+  }
+}
+
 TEST_F(HostileCheckpoint, TruncationAtManyOffsetsIsAnError) {
   for (const std::size_t n : truncation_lengths(bytes_.size(), 600, 200)) {
     SCOPED_TRACE("truncated to " + std::to_string(n) + " of " + std::to_string(bytes_.size()) + " bytes");
