@@ -12,6 +12,18 @@ endif()
 # (no -march=native) so that the same source gives the same bits on every machine.
 add_compile_options(-Wall -Wextra -ffp-contract=off -fno-fast-math -fno-math-errno)
 
+# The sanitizer build of the tests (scripts/test builds it in build-asan after the normal suite):
+# AddressSanitizer and UndefinedBehaviorSanitizer, any report fatal. The flags are recorded in
+# the build flags (a checkpoint written by this build says so).
+option(SEGWAVE_SANITIZE "Build with -fsanitize=address,undefined (the sanitizer test build)" OFF)
+set(SEGWAVE_SANITIZER_FLAGS "")
+if(SEGWAVE_SANITIZE)
+  set(SEGWAVE_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_compile_options(${SEGWAVE_SANITIZER_FLAGS})
+  add_link_options(${SEGWAVE_SANITIZER_FLAGS})
+endif()
+string(REPLACE ";" " " SEGWAVE_SANITIZER_FLAGS_TEXT "${SEGWAVE_SANITIZER_FLAGS}")
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
@@ -27,7 +39,7 @@ add_custom_target(segwave_version ALL
   COMMAND ${CMAKE_COMMAND}
     -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${SEGWAVE_GENERATED}/segwave_version.h
     -DVERSION=${PROJECT_VERSION}
-    "-DFLAGS=${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS} -Wall -Wextra -ffp-contract=off -fno-fast-math -fno-math-errno"
+    "-DFLAGS=${CMAKE_BUILD_TYPE} ${CMAKE_CXX_FLAGS} -Wall -Wextra -ffp-contract=off -fno-fast-math -fno-math-errno ${SEGWAVE_SANITIZER_FLAGS_TEXT}"
     -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
   BYPRODUCTS ${SEGWAVE_GENERATED}/segwave_version.h)
 

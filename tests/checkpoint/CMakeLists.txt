@@ -8,7 +8,11 @@ target_link_libraries(segwave_checkpoint_tests PRIVATE segwave_engine GTest::gte
 gtest_discover_tests(segwave_checkpoint_tests DISCOVERY_TIMEOUT 60)
 
 # scripts/plot_cross_sections.py on a tiny generated run directory; skipped (77) when
-# /usr/bin/python3 lacks h5py, numpy or matplotlib.
+# /usr/bin/python3 lacks h5py, numpy or matplotlib. A test of the Python script: not part of
+# the sanitizer build.
+if(SEGWAVE_SANITIZE)
+  return()
+endif()
 add_executable(make_snapshot_run make_snapshot_run.cpp)
 target_link_libraries(make_snapshot_run PRIVATE segwave_engine)
 add_test(NAME PlotCrossSections.SmokeTest

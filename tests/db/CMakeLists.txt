@@ -6,6 +6,11 @@ add_executable(segwave_db_tests
 target_link_libraries(segwave_db_tests PRIVATE segwave_db GTest::gtest_main)
 gtest_discover_tests(segwave_db_tests DISCOVERY_TIMEOUT 60)
 
+# The rest are tests of the Python scripts: not part of the sanitizer build.
+if(SEGWAVE_SANITIZE)
+  return()
+endif()
+
 # A small synthetic results database (three or more ratios, replicas, a travelling wave) for
 # the plot scripts and for looking at their output.
 add_executable(segwave_synthetic_db make_synthetic_db.cpp)
