@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -599,16 +600,42 @@ TEST_F(SweepFile, DirectoryIsRefused) {
 }
 
 TEST_F(SweepFile, UnreadableFileIsRefused) {
-  if (::geteuid() == 0) GTEST_SKIP() << "root reads any file";
   const fs::path file = write("locked.toml", kOk);
   fs::permissions(file, fs::perms::none);
-  try {
-    load_sweep(file);
-    FAIL();
-  } catch (const SweepError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind(file.string() + ": cannot read the sweep file: Permission denied", 0), 0u)
-        << e.what();
+  const auto load = [&]() -> std::string {
+    try {
+      load_sweep(file);
+      return "loaded";
+    } catch (const SweepError& e) {
+      return e.what();
+    }
+  };
+  std::string said;
+  if (::geteuid() != 0) {
+    said = load();
+  } else {
+    // Root reads any file (CI runs as root): the load runs in a child that gives up root for
+    // nobody (uid and gid 65534) and sends back what it was told.
+    int fds[2];
+    ASSERT_EQ(::pipe(fds), 0);
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      ::close(fds[0]);
+      if (::setgid(65534) != 0 || ::setuid(65534) != 0) ::_exit(3);
+      const std::string m = load();
+      const bool sent = ::write(fds[1], m.data(), m.size()) == static_cast<ssize_t>(m.size());
+      ::_exit(sent ? 0 : 4);
+    }
+    ::close(fds[1]);
+    char buf[4096];
+    for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) said.append(buf, static_cast<std::size_t>(n));
+    ::close(fds[0]);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "the unprivileged child failed: " << status;
   }
+  EXPECT_EQ(said.rfind(file.string() + ": cannot read the sweep file: Permission denied", 0), 0u) << said;
 }
 
 TEST_F(SweepFile, PathThroughAFileIsRefused) {
