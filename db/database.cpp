@@ -4,6 +4,7 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <initializer_list>
 #include <cstdint>
@@ -235,7 +236,9 @@ void probe_existing(const fs::path& path) {
     in.read(header, sizeof header);
     if (in.gcount() < static_cast<std::streamsize>(sizeof header) ||
         std::memcmp(header, "SQLite format 3", 16) != 0)
-      throw DatabaseError(path.string() + " is not an SQLite database (a segwave results database was expected)");
+      throw DatabaseError(path.string() +
+                          " is not an SQLite database (a segwave results database was expected; if it is a damaged one, "
+                          "`study reindex` rebuilds it from the run directories)");
     const auto field = [&](int offset) {
       uint32_t v = 0;
       for (int i = 0; i < 4; ++i) v = v << 8 | static_cast<unsigned char>(header[offset + i]);
@@ -259,7 +262,8 @@ void probe_existing(const fs::path& path) {
     app_id = pragma_int(db, "PRAGMA application_id", path);
     objects = pragma_int(db, "SELECT count(*) FROM sqlite_schema", path);
   } catch (const DatabaseError& e) {
-    throw DatabaseError(path.string() + " is not a readable SQLite database: " + e.what());
+    throw DatabaseError(path.string() + " is not a readable SQLite database: " + e.what() +
+                        "; `study reindex` rebuilds it from the run directories");
   }
   refuse_foreign_or_newer(path, app_id, version, objects);
 }
@@ -389,6 +393,40 @@ RunRow read_run(const Statement& s) {
 }
 
 }  // namespace
+
+std::string Database::check_replaceable(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec) && !ec) return "";
+  if (!fs::is_regular_file(path, ec))
+    throw DatabaseError(path.string() + " is not a regular file: `study reindex` replaces only a results database file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw DatabaseError("cannot read " + path.string() + ": " + std::strerror(errno));
+  char header[100] = {};
+  in.read(header, sizeof header);
+  const std::streamsize got = in.gcount();
+  if (got == 0) return "an empty file";
+  if (got < static_cast<std::streamsize>(sizeof header) || std::memcmp(header, "SQLite format 3", 16) != 0)
+    return "not an SQLite database (its header is damaged or it holds something else)";
+  const auto field = [&](int offset) {
+    uint32_t v = 0;
+    for (int i = 0; i < 4; ++i) v = v << 8 | static_cast<unsigned char>(header[offset + i]);
+    return static_cast<int64_t>(static_cast<int32_t>(v));
+  };
+  const int64_t version = field(60);
+  const int64_t app_id = field(68);
+  if (app_id != 0 && app_id != kApplicationId)
+    throw DatabaseError(path.string() + " is another program's SQLite database (application_id " +
+                        std::to_string(app_id) + ", not segwave's " + std::to_string(kApplicationId) +
+                        "): `study reindex` does not replace it; move it away and run the reindex again");
+  if (app_id == kApplicationId && version > kKnownVersion)
+    throw DatabaseError(path.string() + " is a segwave results database of schema version " + std::to_string(version) +
+                        "; this segwave understands up to " + std::to_string(kKnownVersion) +
+                        ": upgrade segwave (a reindex here would rewrite it in the older schema)");
+  if (app_id == kApplicationId)
+    return "a segwave results database of schema version " + std::to_string(version) +
+           (version < 0 ? " (a damaged header)" : "");
+  return "an SQLite file without segwave's application_id (empty, or its header is damaged)";
+}
 
 // A consistent snapshot for reads of several statements: a read transaction unless one is open.
 class ReadSnapshot {

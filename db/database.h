@@ -58,6 +58,16 @@ class Database {
   const std::filesystem::path& path() const { return path_; }
   int schema_version() const;
 
+  // For `study reindex`, which replaces the file without opening it: reads only the first 100
+  // bytes of `path` as plain bytes (SQLite is never given the file). Throws DatabaseError for a
+  // file that must not be replaced: an intact header (SQLite's magic string) of a segwave
+  // database of a newer schema than this code knows (its results would be rewritten in an older
+  // schema: upgrade segwave), or of another program's database (application_id set and not
+  // segwave's: move it away). Otherwise returns what the file is, for the user: "" when there is
+  // none, else e.g. "a segwave results database of schema 3" or "not an SQLite database (its
+  // header is damaged)".
+  static std::string check_replaceable(const std::filesystem::path& path);
+
   // --- writes (each one transaction; inside an open Transaction they join it) ---
   // The study row (there is one): created on first call, then updated; created_at is kept.
   void upsert_study(const std::string& name, const std::string& sweep_path, const std::string& sweep_text);

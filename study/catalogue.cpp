@@ -1,9 +1,12 @@
 #include "catalogue.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "database.h"
@@ -44,6 +47,14 @@ Catalogue::Catalogue(const Sweep& sweep, bool create)
                                   "` first");
     db_ = std::make_unique<db::Database>(file, db::OpenMode::read_only);
   }
+}
+
+Catalogue::Catalogue(const Sweep& sweep, const fs::path& file)
+    : sweep_(sweep), status_(sweep.runs.size(), RunStatus::pending), error_(sweep.runs.size()), seen_(sweep.runs.size()) {
+  prepare_output(sweep);
+  db_ = std::make_unique<db::Database>(file, db::OpenMode::read_write);
+  remember_file();
+  fs::create_directories(sweep.output_dir / "runs");
 }
 
 Catalogue::~Catalogue() = default;
@@ -153,6 +164,7 @@ Ingested Catalogue::ingest(std::size_t k) {
     }
     out.done = dir.done;
     out.failure = dir.failure;
+    out.warnings = std::move(dir.warnings);
     total_steps = dir.total_steps;
   }
   out.checkpointed = newest.has_value();
@@ -224,24 +236,86 @@ std::string Catalogue::query_file(const fs::path& database, const std::string& w
   return query_rows(db, std::nullopt, db.density_ratios(), what, ratio, format, database.string());
 }
 
-void Catalogue::rebuild(const Sweep& sweep) {
+namespace {
+
+void remove_file(const fs::path& path) {
+  std::error_code ec;
+  fs::remove(path, ec);
+  if (ec) throw db::DatabaseError("cannot remove " + path.string() + ": " + ec.message());
+}
+
+void fsync_directory(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw db::DatabaseError("cannot open " + dir.string() + " to sync it: " + std::strerror(errno));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) throw db::DatabaseError("cannot sync " + dir.string() + ": " + std::strerror(err));
+}
+
+}  // namespace
+
+Catalogue::Rebuilt Catalogue::rebuild(const Sweep& sweep) {
+  prepare_output(sweep);
   const fs::path file = db::Database::file_in(sweep.output_dir);
+  Rebuilt out;
+  // The old file's first 100 bytes only: a damaged file is never given to SQLite.
+  out.replaced = db::Database::check_replaceable(file);
+  const std::string rebuild_prefix = file.filename().string() + ".rebuild.tmp-";
   const fs::path tmp = file.string() + ".rebuild" + temporary_suffix();
-  fs::remove(tmp);
+  // Leftovers of a reindex killed on this host (another host's may be live: left alone).
   {
-    Catalogue fresh(sweep, /*create=*/true);  // opens the real file only to check its schema
-    fresh.db_ = std::make_unique<db::Database>(tmp, db::OpenMode::read_write);
-    fresh.record_study();
-    for (std::size_t k = 0; k < sweep.runs.size(); ++k) {
-      // Its status from what the directory holds (read once: the ingest reuses the read).
-      fresh.status_[k] = RunStatus::interrupted;
-      if (!fresh.ingest(k).checkpointed) fresh.set_status(k, RunStatus::pending, "");
+    std::vector<fs::path> stale;
+    std::error_code walk;
+    for (fs::directory_iterator it(sweep.output_dir, walk), end; !walk && it != end; it.increment(walk)) {
+      const std::string name = it->path().filename().string();
+      if (name.rfind(rebuild_prefix, 0) != 0) continue;
+      std::string owner = name.substr(rebuild_prefix.size());
+      for (const char* ext : {"-wal", "-shm", "-journal"})
+        if (owner.size() > std::strlen(ext) && owner.compare(owner.size() - std::strlen(ext), std::string::npos, ext) == 0)
+          owner.resize(owner.size() - std::strlen(ext));
+      const std::optional<TemporaryOwner> who = temporary_owner(owner);
+      if (who && temporary_is_stale(*who)) stale.push_back(it->path());
+    }
+    for (const fs::path& f : stale) {
+      std::error_code ignored;
+      fs::remove(f, ignored);
     }
   }
-  // The old database's write-ahead log must not be applied to the new file.
-  fs::remove(file.string() + "-wal");
-  fs::remove(file.string() + "-shm");
-  fs::rename(tmp, file);
+  const auto remove_tmp = [&] {
+    for (const char* ext : {"", "-wal", "-shm", "-journal"}) {
+      std::error_code ignored;
+      fs::remove(tmp.string() + ext, ignored);
+    }
+  };
+  remove_tmp();
+  try {
+    {
+      Catalogue fresh(sweep, tmp);
+      fresh.record_study();
+      for (std::size_t k = 0; k < sweep.runs.size(); ++k) {
+        // Its status from what the directory holds (read once: the ingest reuses the read).
+        fresh.status_[k] = RunStatus::interrupted;
+        Ingested in = fresh.ingest(k);
+        if (!in.checkpointed) fresh.set_status(k, RunStatus::pending, "");
+        for (std::string& w : in.warnings) out.warnings.push_back(std::move(w));
+      }
+    }  // the last connection closes: SQLite folds its write-ahead log into the file and deletes it
+    std::error_code ec;
+    if (fs::exists(tmp.string() + "-wal", ec) || ec)
+      throw db::DatabaseError(tmp.string() + "-wal is left after the rebuilt database was closed: its results are not "
+                              "all in the file; nothing was replaced");
+    // The old database's write-ahead log must not be applied to the new file.
+    remove_file(file.string() + "-wal");
+    remove_file(file.string() + "-shm");
+    fs::rename(tmp, file, ec);
+    if (ec) throw db::DatabaseError("cannot rename " + tmp.string() + " to " + file.string() + ": " + ec.message());
+  } catch (...) {
+    remove_tmp();
+    throw;
+  }
+  fsync_directory(sweep.output_dir);
+  return out;
 }
 
 }  // namespace segwave

@@ -28,6 +28,7 @@ struct Ingested {
   bool done = false;     // its newest intact checkpoint reached the run's duration
   bool checkpointed = false;  // it has an intact checkpoint
   std::string failure;   // failed.txt, if any
+  std::vector<std::string> warnings;  // damaged checkpoints skipped (read anew this time only)
 };
 
 struct RunView {
@@ -70,8 +71,17 @@ class Catalogue {
   // table, csv or json.
   std::string query(const std::string& what, double ratio, const std::string& format) const;
 
-  // Builds a fresh database from the run directories alone and puts it in place atomically.
-  static void rebuild(const Sweep& sweep);
+  // What `study reindex` did.
+  struct Rebuilt {
+    std::string replaced;               // what the old file was ("" if there was none)
+    std::vector<std::string> warnings;  // every damaged checkpoint skipped, naming its file
+  };
+  // Builds a fresh database from the run directories alone, in a temporary file next to
+  // results.sqlite, and puts it in place atomically (rename, directory fsync). The old file is
+  // never opened, so a damaged one is repaired; only its first 100 bytes are read, to refuse
+  // (DatabaseError, nothing touched) a segwave database of a newer schema or another program's
+  // database (db::Database::check_replaceable). Its old write-ahead log is removed, not applied.
+  static Rebuilt rebuild(const Sweep& sweep);
 
   // The same queries on a results database without its sweep file (a study's output directory
   // or a copy such as results/paper/): every run in the file, the ratios those runs have.
@@ -95,6 +105,9 @@ class Catalogue {
   db::RunRow row(std::size_t run, const std::optional<Newest>& newest, int64_t total_steps, bool done) const;
   std::optional<std::vector<std::pair<std::string, FileStamp>>> checkpoint_stamps(std::size_t run) const;
   void remember_file();
+
+  // A catalogue on the database file `file` (created), for rebuild().
+  Catalogue(const Sweep& sweep, const std::filesystem::path& file);
 
   const Sweep& sweep_;
   std::unique_ptr<db::Database> db_;

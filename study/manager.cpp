@@ -458,9 +458,13 @@ int study_reindex(const fs::path& sweep_file, bool take_over) {
   const Sweep sweep = load_sweep(sweep_file);
   std::fputs(check_study_host(sweep.output_dir, /*writes=*/true, take_over).c_str(), stderr);
   StudyLock lock(sweep.output_dir);
-  Catalogue::rebuild(sweep);
-  std::printf("rebuilt %s from %zu run directories\n", (sweep.output_dir / "results.sqlite").c_str(),
-              sweep.runs.size());
+  const Catalogue::Rebuilt done = Catalogue::rebuild(sweep);
+  for (const std::string& w : done.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  std::printf("rebuilt %s from %zu run directories%s\n", (sweep.output_dir / "results.sqlite").c_str(),
+              sweep.runs.size(), done.replaced.empty() ? "" : ("; replaced " + done.replaced).c_str());
+  if (!done.warnings.empty())
+    std::printf("%zu damaged checkpoint(s) skipped (named above): each run is read from its newest intact checkpoint, and one with none left starts again\n",
+                done.warnings.size());
   return 0;
 }
 

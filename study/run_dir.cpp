@@ -139,8 +139,7 @@ RunDirStatus inspect_run_dir(const std::filesystem::path& run_dir, const Simulat
   RunDirStatus st;
   st.total_steps = run_total_steps(params, duration);
   if (!std::filesystem::exists(run_dir)) return st;
-  std::vector<std::string> warnings;
-  st.newest = CheckpointStore(run_dir).load_newest(params_hash(params), warnings, &st.newest_info);
+  st.newest = CheckpointStore(run_dir).load_newest(params_hash(params), st.warnings, &st.newest_info);
   st.done = st.newest && st.newest->step >= st.total_steps;
   if (std::filesystem::exists(run_dir / kFailedFile)) st.failure = read_text_file(run_dir / kFailedFile);
   return st;

@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "params.h"
 #include "worker.h"
@@ -78,6 +79,9 @@ struct RunDirStatus {
   bool done = false;
   std::string failure;
   int64_t total_steps = 0;
+  // The checkpoints found damaged on the way to the newest intact one (newest first), each with
+  // its file, what is wrong and what was used instead.
+  std::vector<std::string> warnings;
 };
 // The steps of a run of `duration` simulated seconds after rotation starts.
 int64_t run_total_steps(const SimulationParams& params, double duration);

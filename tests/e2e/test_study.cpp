@@ -2,6 +2,7 @@
 // again, gives the same results to the last digit; `study reindex` rebuilds them exactly.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,7 +16,9 @@
 
 #include <sqlite3.h>
 
+#include "checkpoint.h"
 #include "process.h"
+#include "shared_fs.h"
 #include "study_helpers.h"
 
 using namespace segwave;
@@ -120,6 +123,150 @@ TEST(Study, ReindexReproducesEveryQueryOutputExactly) {
   fs::remove(d / "tiny-results" / "results.sqlite-shm");
   ASSERT_EQ(study(d, {"reindex", (d / "tiny.toml").string()}), 0) << slurp(d / "study.out");
   EXPECT_EQ(all_queries(d), r.queries);
+}
+
+// Issue 14, defect 7: reindex opened the old file first, so a damaged header ("is not an SQLite
+// database", exit 2) stopped the one command meant to repair it. It must rebuild without
+// reading the old file (only its first 100 bytes, to refuse what must not be replaced).
+TEST(Study, ReindexRepairsADatabaseWhoseHeaderOrPagesAreDamaged) {
+  const Reference& r = reference();
+  struct Damage {
+    const char* name;
+    const char* replaced;  // what reindex must say the old file was
+    std::function<void(const fs::path&)> apply;
+  };
+  const auto overwrite = [](const fs::path& f, std::size_t at, std::size_t n, char byte) {
+    std::fstream io(f, std::ios::in | std::ios::out | std::ios::binary);
+    io.seekp(static_cast<std::streamoff>(at));
+    const std::string bytes(n, byte);
+    io.write(bytes.data(), static_cast<std::streamsize>(n));
+  };
+  const std::vector<Damage> damages = {
+      {"zeroed-header", "replaced not an SQLite database", [&](const fs::path& f) { overwrite(f, 0, 100, '\0'); }},
+      {"junk", "replaced not an SQLite database",
+       [](const fs::path& f) {
+         std::ofstream out(f, std::ios::binary | std::ios::trunc);
+         for (int i = 0; i < 20000; ++i) out.put(static_cast<char>((i * 7919 + 13) % 251));
+       }},
+      {"truncated", "replaced not an SQLite database", [](const fs::path& f) { fs::resize_file(f, 50); }},
+      {"empty", "replaced an empty file", [](const fs::path& f) { fs::resize_file(f, 0); }},
+      // The header intact, the pages after it overwritten: SQLite would call it malformed.
+      {"pages", "replaced a segwave results database of schema version 3",
+       [&](const fs::path& f) { overwrite(f, 100, static_cast<std::size_t>(fs::file_size(f)) - 100, 'x'); }},
+  };
+  for (const Damage& damage : damages) {
+    SCOPED_TRACE(damage.name);
+    const fs::path d = study_dir(std::string("repair-") + damage.name);
+    fs::copy(r.dir, d, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+    const fs::path file = d / "tiny-results" / "results.sqlite";
+    // The copy's write-ahead log folded into the file first (the last connection's close deletes
+    // it), so that the damage below is all of the old database.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(file.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "PRAGMA wal_checkpoint(TRUNCATE);", nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+    ASSERT_FALSE(fs::exists(file.string() + "-wal"));
+    damage.apply(file);
+    // A stale write-ahead log of the old file (junk) must not be applied to the new one.
+    std::ofstream(file.string() + "-wal", std::ios::binary) << std::string(4096, '\x5a');
+    // A reindex killed on this host left its temporary database (its pid is dead: removed); one
+    // of another host may be a live reindex there (kept).
+    const pid_t dead = fork();
+    if (dead == 0) _exit(0);
+    ASSERT_GT(dead, 0);
+    ASSERT_EQ(waitpid(dead, nullptr, 0), dead);
+    const std::string mine = file.string() + ".rebuild.tmp-" + host_tag() + "-" + std::to_string(dead);
+    const std::string theirs = file.string() + ".rebuild.tmp-elsewhere-1";
+    for (const std::string& f : {mine, mine + "-wal", theirs}) std::ofstream(f) << "left over\n";
+    EXPECT_EQ(study(d, {"query", "fig2", (d / "tiny.toml").string()}, "before.out"), 2)
+        << "the damage must be one that the queries refuse: " << slurp(d / "before.out");
+    ASSERT_EQ(study(d, {"reindex", (d / "tiny.toml").string()}), 0) << slurp(d / "study.out");
+    EXPECT_NE(slurp(d / "study.out").find(damage.replaced), std::string::npos) << slurp(d / "study.out");
+    EXPECT_FALSE(fs::exists(file.string() + "-wal"));
+    EXPECT_EQ(all_queries(d), r.queries);
+    EXPECT_FALSE(fs::exists(mine));
+    EXPECT_FALSE(fs::exists(mine + "-wal"));
+    EXPECT_EQ(slurp(theirs), "left over\n");
+    fs::remove(theirs);
+    for (const auto& e : fs::directory_iterator(d / "tiny-results"))
+      EXPECT_EQ(e.path().filename().string().find(".rebuild"), std::string::npos) << "left behind: " << e.path();
+  }
+}
+
+// What reindex must not replace: a segwave database of a newer schema (upgrade segwave) and
+// another program's SQLite database (move it away). Refused with exit 2, byte for byte untouched.
+TEST(Study, ReindexRefusesANewerSchemaOrAnotherProgramsDatabaseUntouched) {
+  const Reference& r = reference();
+  const struct {
+    const char* name;
+    const char* sql;
+    const char* message;
+  } cases[] = {
+      {"newer", "PRAGMA application_id = 1397184342; PRAGMA user_version = 99;", "schema version 99"},
+      {"foreign", "PRAGMA application_id = 12345; PRAGMA user_version = 1;", "another program's SQLite database"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const fs::path d = study_dir(std::string("reindex-refused-") + c.name);
+    fs::copy(r.dir, d, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+    const fs::path file = d / "tiny-results" / "results.sqlite";
+    fs::remove(file);
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(file.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, "CREATE TABLE future(x); INSERT INTO future VALUES (42);", nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, c.sql, nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+    const std::string before = slurp(file);
+    const auto listing = [&] {
+      std::string names;
+      for (const auto& e : fs::directory_iterator(d / "tiny-results")) names += e.path().filename().string() + "\n";
+      return names;
+    };
+    const std::string files = listing();
+    EXPECT_EQ(study(d, {"reindex", (d / "tiny.toml").string()}), 2);
+    const std::string err = slurp(d / "study.out");
+    EXPECT_NE(err.find(c.message), std::string::npos) << err;
+    EXPECT_NE(err.find(file.string()), std::string::npos) << "the message names the file: " << err;
+    EXPECT_EQ(slurp(file), before);
+    EXPECT_EQ(listing(), files) << "nothing created or removed beside it";
+  }
+}
+
+// Issue 14, defect 10: reindex skipped damaged checkpoints without a word. It names each one and
+// what it used instead, and the run's row says where it really is.
+TEST(Study, ReindexNamesEveryDamagedCheckpointItSkips) {
+  const Reference& r = reference();
+  const fs::path d = study_dir("reindex-damaged-checkpoint");
+  fs::copy(r.dir, d, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+  std::vector<fs::path> runs;
+  for (const auto& e : fs::directory_iterator(d / "tiny-results" / "runs")) runs.push_back(e.path());
+  std::sort(runs.begin(), runs.end());
+  ASSERT_EQ(runs.size(), 3u);
+  const std::vector<fs::path> files = CheckpointStore(runs[0]).list();
+  ASSERT_GE(files.size(), 2u) << "the tiny study keeps an earlier checkpoint to fall back to";
+  const fs::path damaged = files.back();
+  {
+    std::fstream io(damaged, std::ios::in | std::ios::out | std::ios::binary);
+    io.seekp(static_cast<std::streamoff>(fs::file_size(damaged) / 2));
+    io.write("DAMAGED!", 8);
+  }
+  ASSERT_EQ(study(d, {"reindex", (d / "tiny.toml").string()}), 0) << slurp(d / "study.out");
+  const std::string out = slurp(d / "study.out");
+  EXPECT_NE(out.find("warning: checkpoint " + damaged.string() + " is damaged ("), std::string::npos) << out;
+  EXPECT_NE(out.find("using the previous one"), std::string::npos) << out;
+  EXPECT_NE(out.find("1 damaged checkpoint(s) skipped"), std::string::npos) << out;
+  // The run is back at its previous checkpoint: interrupted, the other two done.
+  ASSERT_EQ(study(d, {"query", "status", (d / "tiny.toml").string(), "--format", "csv"}, "status.out"), 0);
+  const std::string status = slurp(d / "status.out");
+  EXPECT_EQ(e2e::count_of(status, ",done,"), 2) << status;
+  EXPECT_EQ(e2e::count_of(status, ",interrupted,"), 1) << status;
+  EXPECT_NE(status.find(runs[0].filename().string() + ","), std::string::npos) << status;
+  // An undamaged study reindexes without a warning.
+  const fs::path clean = study_dir("reindex-clean");
+  fs::copy(r.dir, clean, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
+  ASSERT_EQ(study(clean, {"reindex", (clean / "tiny.toml").string()}), 0);
+  EXPECT_EQ(slurp(clean / "study.out").find("warning"), std::string::npos) << slurp(clean / "study.out");
 }
 
 TEST(Study, QueriesOfACopiedResultsDatabaseAloneEqualThoseOfItsSweep) {
