@@ -61,6 +61,16 @@ class HostileDatabase : public Scratch {
   // naming the file.
   std::string outcome(const std::vector<char>& bytes) {
     std::string first;
+    // What `study reindex` reads of the old file (its header bytes alone): it either lets the
+    // file be replaced or refuses naming the file, as a newer schema or a foreign database.
+    write_bytes(file_, bytes);
+    try {
+      db::Database::check_replaceable(file_);
+    } catch (const db::DatabaseError& e) {
+      EXPECT_TRUE(has(e.what(), file_.string())) << e.what();
+      EXPECT_TRUE(has(e.what(), "upgrade segwave") || has(e.what(), "another program's")) << e.what();
+      ++replace_refused_;
+    }
     for (const db::OpenMode mode : {db::OpenMode::read_only, db::OpenMode::read_write}) {
       for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(file_.string() + suffix);
       write_bytes(file_, bytes);
@@ -80,6 +90,7 @@ class HostileDatabase : public Scratch {
 
   fs::path valid_, file_;
   std::vector<char> bytes_;
+  int replace_refused_ = 0;  // files `study reindex` would not replace
 };
 
 }  // namespace
@@ -93,12 +104,15 @@ TEST_F(HostileDatabase, TruncationAtManyOffsetsIsAnErrorOrAnEmptierDatabase) {
     errors += !outcome(std::vector<char>(bytes_.begin(), bytes_.begin() + static_cast<std::ptrdiff_t>(n))).empty();
   }
   EXPECT_GT(errors, 100);
+  EXPECT_EQ(replace_refused_, 0) << "a truncated segwave database is always rebuilt by `study reindex`";
 }
 
 TEST_F(HostileDatabase, ZeroedHeaderIsNotAnSqliteDatabase) {
   std::vector<char> b = bytes_;
   std::fill(b.begin(), b.begin() + 100, '\0');
   EXPECT_TRUE(has(outcome(b), "is not an SQLite database"));
+  EXPECT_EQ(replace_refused_, 0);
+  EXPECT_EQ(db::Database::check_replaceable(file_), "not an SQLite database (its header is damaged or it holds something else)");
 }
 
 TEST_F(HostileDatabase, BitFlipsInTheHeaderAreErrorsOrHarmless) {
@@ -117,12 +131,14 @@ TEST_F(HostileDatabase, BitFlipsInThePagesAreErrorsOrHarmless) {
     errors += !outcome(f.bytes).empty();
   }
   std::printf("150 damaged databases: %d refused\n", errors);
+  EXPECT_EQ(replace_refused_, 0) << "damage past the header never stops `study reindex`";
 }
 
 TEST_F(HostileDatabase, AnotherApplicationIdIsRefused) {
   std::vector<char> b = bytes_;
   b[68] = 0x12;  // application_id, big-endian at offset 68
   EXPECT_TRUE(has(outcome(b), "is not a segwave results database"));
+  EXPECT_EQ(replace_refused_, 1) << "an intact header of another program: `study reindex` leaves it alone";
 }
 
 // A table of the current schema version without one of its columns (or a table missing): a clear error at the query
