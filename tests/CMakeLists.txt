@@ -5,6 +5,7 @@ include(GoogleTest)
 # minutes, which under the sanitizers' 2-5x would push the CI run past its budget; the plain
 # build runs them, and the code they reach in-process (readers, database, catalogue, reindex) runs
 # under the sanitizers in the suites below.
+include_directories(${CMAKE_CURRENT_SOURCE_DIR}/common)  # test_support.h
 add_subdirectory(unit)
 add_subdirectory(verification)
 add_subdirectory(regression)

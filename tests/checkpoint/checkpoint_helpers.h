@@ -19,6 +19,7 @@
 #include "scene.h"
 #include "simulation.h"
 #include "state.h"
+#include "test_support.h"
 
 namespace segwave::checkpoint_test {
 
@@ -26,11 +27,7 @@ namespace fs = std::filesystem;
 
 // The paper's particles in a 24 mm drum (about 700 particles), counts from the fill fraction.
 inline SimulationParams small_drum() {
-  SimulationParams p;
-  p.drum.radius = 0.012;
-  p.drum.length = 0.030;
-  p.scene.n_total = 0;
-  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
+  SimulationParams p = test_support::small_test_drum(0.012, 0.030);
   p.numerics.threads = 1;  // results do not depend on it; one thread is fastest for 700 particles
   return p;
 }
@@ -51,21 +48,9 @@ inline SimulationState with_one_thread(SimulationState s) {
 }
 
 // A fresh scratch directory per test, removed afterwards.
-class ScratchDir : public ::testing::Test {
+class ScratchDir : public test_support::ScratchDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("segwave-checkpoint-" + std::string(info->test_suite_name()) + "-" + info->name() + "-" +
-            std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  fs::path dir_;
+  ScratchDir() : ScratchDirTest("segwave-checkpoint-") {}
 };
 
 template <typename T>

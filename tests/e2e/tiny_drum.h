@@ -4,15 +4,12 @@
 #pragma once
 
 #include "params.h"
+#include "test_support.h"
 
 namespace segwave::e2e {
 
 inline SimulationParams tiny_drum() {
-  SimulationParams p;
-  p.drum.radius = 0.010;
-  p.drum.length = 0.020;
-  p.scene.n_total = 0;
-  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
+  SimulationParams p = test_support::small_test_drum(0.010, 0.020);
   p.scene.settle_speed_fraction = 0.03;
   p.observe.sample_interval = 0.005;
   return p;

@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "test_support.h"
+
 namespace segwave::hostile {
 
 namespace fs = std::filesystem;
@@ -86,20 +88,9 @@ inline fs::path scratch_root() {
   return fs::temp_directory_path();
 }
 
-class Scratch : public ::testing::Test {
+class Scratch : public test_support::ScratchDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = scratch_root() / ("segwave-hostile-" + std::string(info->test_suite_name()) + "-" + info->name() + "-" +
-                             std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  fs::path dir_;
+  Scratch() : ScratchDirTest("segwave-hostile-", scratch_root()) {}
 };
 
 inline bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }

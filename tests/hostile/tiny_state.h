@@ -7,16 +7,14 @@
 #include "scene.h"
 #include "simulation.h"
 #include "state.h"
+#include "test_support.h"
 
 namespace segwave::hostile {
 
 inline SimulationParams tiny_params() {
-  SimulationParams p;
-  p.drum.radius = 0.010;
-  p.drum.length = 0.012;
+  SimulationParams p = test_support::small_test_drum(0.010, 0.012);
   p.scene.n_small = 24;
   p.scene.n_large = 12;
-  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
   p.numerics.threads = 1;
   return p;
 }

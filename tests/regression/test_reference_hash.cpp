@@ -23,6 +23,7 @@
 
 #include "scene.h"
 #include "simulation.h"
+#include "test_support.h"
 
 using namespace segwave;
 
@@ -62,14 +63,10 @@ constexpr int64_t kSteps = 2000;
 // The length, 24.54 mm, puts the large spheres' last lattice layer as close to the high cap as
 // the small ones' first is to the low cap, so that both caps are touched.
 SimulationParams reference_params(const HashScene& scene) {
-  SimulationParams p;
-  p.drum.radius = 0.012;
-  p.drum.length = 0.02454;
+  SimulationParams p = test_support::small_test_drum(0.012, 0.02454);
   p.drum.omega = 3.0;
-  p.scene.n_total = 0;
   p.scene.n_small = 220;
   p.scene.n_large = 80;
-  p.scene.species[kSmall].density = 2.0 * p.scene.species[kLarge].density;
   p.numerics.stiffness_scale = 0.01;
   p.numerics.threads = 1;
   p.numerics.integrator = scene.integrator;
