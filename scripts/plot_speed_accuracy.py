@@ -1,9 +1,11 @@
 #!/usr/bin/python3
 """Error against cost (issue 11): one panel per metric, each setting of the studies a point at its
 cost relative to the reference (x, logarithmic) and its difference from the reference in combined
-standard errors of the replicas (y, |z|; one marker per density ratio), the Pareto front (the
+standard errors of the replicas (y, |z| as its normal equivalent at the replicas' degrees of
+freedom; one marker per density ratio), the Pareto front (the
 least |z| at no more cost) drawn as a step line, the noise band |z| <= 2 shaded. The first panels:
-the largest |z| of every setting over all metrics, and the binary-collision restitution error.
+the largest |z| of every setting over the headline metrics (with the family-wise 5 % bound of
+the verdict), and the binary-collision restitution error.
 The numbers are those of scripts/speed_accuracy.py.
 
 usage: plot_speed_accuracy.py --reference REF.sqlite DB.sqlite [DB.sqlite ...] [--out chart.png]
@@ -13,7 +15,7 @@ import argparse
 import math
 
 from segwave_results import fail
-from speed_accuracy import INSIDE_NOISE, analyse, parse_step_costs
+from speed_accuracy import INSIDE_NOISE, analyse, parse_step_costs, short
 
 MARKERS = "osD^v<>pP*X"
 
@@ -26,13 +28,6 @@ def pareto(points):
             best = y
             front.append((x, y))
     return front
-
-
-def short(label, width=28):
-    text = (label.replace("numerics.", "").replace("contact.", "").replace("steps_per_contact", "N")
-            .replace("integrator=velocity_verlet", "VV").replace("integrator=predictor_verlet", "PV")
-            .replace("stiffness_scale", "k"))
-    return text if len(text) <= width else text[: width - 1] + "…"
 
 
 def main():
@@ -98,11 +93,17 @@ def main():
         ax.set_ylabel(ylabel, fontsize=8)
         ax.tick_params(labelsize=7)
 
-    worst = [(s["label"], s["cost"], s["max_abs_z"], "o") for s in settings]
-    panel(flat[0], "largest |z| over all metrics", worst, "|z| (combined standard errors)")
+    worst = [(s["label"], s["cost"], s["headline_max_z_normal"], "o") for s in settings]
+    panel(flat[0], "largest |z| of the headline metrics", worst, "|z| (normal equivalent)")
+    bounds = [s["headline_bound"] for s in settings if not math.isnan(s["headline_bound"])]
+    if bounds:
+        flat[0].axhline(max(bounds), color="C3", lw=0.8, ls=":", zorder=1)
+        flat[0].annotate("family-wise 5 %", (1, max(bounds)), xycoords=("axes fraction", "data"), ha="right",
+                         va="bottom", fontsize=6, color="C3")
     for s in settings:
-        if s["cost"] > 0 and not math.isnan(s["max_abs_z"]):
-            flat[0].annotate(short(s["label"]), (s["cost"], min(s["max_abs_z"], 1e3)), fontsize=6,
+        if s["cost"] > 0 and not math.isnan(s["headline_max_z_normal"]):
+            flat[0].annotate(short(s["label"]) + ("" if s["inside_noise"] else " (out)"),
+                             (s["cost"], min(s["headline_max_z_normal"], 1e3)), fontsize=6,
                              xytext=(3, 2), textcoords="offset points")
     restitution = [(s["label"], s["cost"], 100 * s["restitution_error"], "o") for s in settings]
     panel(flat[1], "binary collision: restitution error, worst phase", restitution, "|e / e0 - 1| [%]", band=False)
@@ -111,9 +112,9 @@ def main():
         for s in settings:
             for r in s["metrics"]:
                 if r["metric"] == m:
-                    pts.append((s["label"], s["cost"], abs(r["z"]), MARKERS[ratios.index(r["ratio"]) % len(MARKERS)]
+                    pts.append((s["label"], s["cost"], abs(r["z_normal"]), MARKERS[ratios.index(r["ratio"]) % len(MARKERS)]
                                 if r["ratio"] in ratios else "x"))
-        panel(flat[k], m, pts, "|z|")
+        panel(flat[k], m, pts, "|z| (normal equivalent)")
     handles = [plt.Line2D([], [], marker=MARKERS[i % len(MARKERS)], ls="", color="0.3", label=f"ratio {r:g}")
                for i, r in enumerate(ratios)]
     handles += [plt.Line2D([], [], marker="s", ls="", color=colours[s["label"]], label=short(s["label"], 40))

@@ -16,9 +16,22 @@ the database has (so observables added later are picked up without a change here
     arrival time, penetration, ...).
 Diagnostics of the numerics (max_overlap, contacts per particle) are left out unless --all.
 Per setting, density ratio and metric: the mean over the replicas and its standard error s/sqrt(n);
-against the reference's, z = (mean - mean_ref) / sqrt(se^2 + se_ref^2). A setting is *inside
-noise* when every |z| <= 2 (z of a metric whose spread is zero on both sides: 0 when the means
-are equal, else infinite). Cost (--cost steps, the default): the setting's steps (total_steps,
+against the reference's, z = (mean - mean_ref) / sqrt(se^2 + se_ref^2) (z of a metric whose
+spread is zero on both sides: 0 when the means are equal, else infinite). With 3 replicas a side
+z is Student's t with about 4 Welch-Satterthwaite degrees of freedom, not a normal variable: noise
+alone puts 12 % of metrics beyond |z| = 2, not 4.6 %; z_normal is the normal z of the same tail
+probability. A setting is *inside noise* when both
+  - no headline metric (HEADLINE: q_inf, q_excess_inf, mixing_index_inf, q_mean@early and the
+    late angle of repose, surface speed, flowing-layer thickness and kinetic energy, at every
+    ratio) differs at a family-wise 5 %: every |z_normal| <= the Bonferroni bound
+    Phi^-1(1 - 0.05 / (2 m)) over the m headline metrics compared (2.96 for 16), and
+  - no more metrics of all lie beyond |z| = 2 than noise alone gives: the count is at most its
+    expectation under noise (the sum of each metric's tail probability at its own degrees of
+    freedom) plus two standard deviations (metrics taken as independent; correlated ones widen
+    the true spread, so this errs towards calling a setting outside).
+The issue's literal rule, every |z| <= 2, is reported as every_within_2: with 124 metrics it
+fails an identical setting almost always (and with 16 about half the time), so it cannot tell
+settings apart; docs/speed-accuracy.md, "The verdict". Cost (--cost steps, the default): the setting's steps (total_steps,
 summed over the ratios, mean over the replicas; the chart's settings share one scene, so steps
 are particle-steps up to a constant) times the per-step cost factors given with --step-cost
 KEY=VALUE=FACTOR (measured side by side with `study bench --variant`, e.g.
@@ -39,6 +52,7 @@ import io
 import json
 import math
 import sys
+from statistics import NormalDist
 
 from segwave_results import fail, open_results
 
@@ -47,6 +61,12 @@ NOT_METRICS = {"run_key", "idx", "step", "time", "sample_idx", "slice_idx", "z"}
 SUMMARY_BOOKKEEPING = {"window_start", "window_end", "window_samples", "samples", "last_time"}
 SETTING_FREE = ("scene.seed", "scene.small.density")  # what differs between replicas and ratios
 INSIDE_NOISE = 2.0
+NORMAL_TAIL = 0.0455002638963584  # P(|z| > 2), normal
+FAMILY_ALPHA = 0.05  # the headline verdict's family-wise false-alarm rate
+# The observables a setting must keep (issue 11's list, the plateau and late-half values): the
+# verdict's headline family, per density ratio.
+HEADLINE = ("q_inf", "q_excess_inf", "mixing_index_inf", "q_mean@early", "angle_of_repose@late",
+            "surface_speed@late", "flowing_layer_thickness@late", "kinetic_energy@late")
 
 
 def real_columns(db, table):
@@ -132,6 +152,14 @@ def short_value(v):
         return v
 
 
+def short(label, width=28):
+    """A setting's label as charts and tables print it: VV / PV, N, k."""
+    text = (label.replace("numerics.", "").replace("contact.", "").replace("steps_per_contact", "N")
+            .replace("integrator=velocity_verlet", "VV").replace("integrator=predictor_verlet", "PV")
+            .replace("stiffness_scale", "k"))
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
 def label_of(setting, reference):
     diff = [f"{k}={short_value(v)}" for k, v in sorted(setting.items()) if reference.get(k) != v]
     return ", ".join(diff) if diff else "reference"
@@ -145,6 +173,62 @@ def stats(values):
     m = sum(xs) / n
     se = math.sqrt(sum((x - m) ** 2 for x in xs) / (n - 1)) / math.sqrt(n) if n >= 2 else float("nan")
     return m, se, n
+
+
+def incomplete_beta(x, a, b):
+    """The regularized incomplete beta function I_x(a, b), by its continued fraction (modified
+    Lentz), on the side of x where it converges fast."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    if x > (a + 1.0) / (a + b + 2.0):
+        return 1.0 - incomplete_beta(1.0 - x, b, a)
+    log_front = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
+    tiny = 1e-300
+    c, d = 1.0, 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    f = d
+    for m in range(1, 500):
+        for num in (m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+                    -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))):
+            d = 1.0 + num * d
+            d = 1.0 / (d if abs(d) > tiny else tiny)
+            c = 1.0 + num / c
+            c = c if abs(c) > tiny else tiny
+            f *= c * d
+        if abs(c * d - 1.0) < 1e-15:
+            break
+    return math.exp(log_front) * f / a
+
+
+def t_tail(t, dof):
+    """P(|T| > |t|) for Student's t with `dof` (not necessarily whole) degrees of freedom."""
+    if math.isinf(t):
+        return 0.0
+    return incomplete_beta(dof / (dof + t * t), 0.5 * dof, 0.5)
+
+
+def welch_dof(se, n, se_ref, n_ref):
+    """Welch-Satterthwaite degrees of freedom of the difference of two means (nan if a side has
+    no spread estimate)."""
+    if n < 2 or n_ref < 2 or math.isnan(se) or math.isnan(se_ref):
+        return float("nan")
+    num = (se * se + se_ref * se_ref) ** 2
+    den = se ** 4 / (n - 1) + se_ref ** 4 / (n_ref - 1)
+    return num / den if den > 0 else float("nan")
+
+
+def normal_equivalent(z, dof):
+    """The normal-distribution z of the same two-sided tail probability as Student's t = z with
+    `dof`: what |z| <= 2 means with 3 replicas a side (dof about 4), where t itself has heavy
+    tails (P(|t| > 2) = 0.12 at dof 4, against 0.046 for a normal z)."""
+    if math.isnan(z) or math.isnan(dof) or math.isinf(z):
+        return z
+    p = t_tail(z, dof)
+    if p <= 0.0:
+        return math.copysign(math.inf, z)
+    return math.copysign(NormalDist().inv_cdf(1.0 - 0.5 * p), z)
 
 
 def z_score(m, se, m_ref, se_ref):
@@ -299,10 +383,27 @@ def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="st
             if (m, ratio) not in ref_stats:
                 continue
             mean_r, se_r, n_r = ref_stats[(m, ratio)]
+            z = z_score(mean_s, se_s, mean_r, se_r)
+            dof = welch_dof(se_s, n_s, se_r, n_r)
             rows.append({"metric": m, "ratio": ratio, "mean": mean_s, "stderr": se_s, "replicas": n_s,
-                         "ref_mean": mean_r, "ref_stderr": se_r, "ref_replicas": n_r,
-                         "z": z_score(mean_s, se_s, mean_r, se_r)})
+                         "ref_mean": mean_r, "ref_stderr": se_r, "ref_replicas": n_r, "z": z, "dof": dof,
+                         "z_normal": normal_equivalent(z, dof),
+                         "relative": (mean_s - mean_r) / abs(mean_r) if mean_r and not math.isnan(mean_r) else float("nan"),
+                         "headline": m in HEADLINE})
         finite = [abs(r["z"]) for r in rows if not math.isnan(r["z"])]
+        # How many metrics noise alone puts beyond |z| = 2, from each one's degrees of freedom
+        # (metrics without a spread estimate count at the normal rate).
+        tails = [t_tail(INSIDE_NOISE, r["dof"]) if not math.isnan(r["dof"]) else NORMAL_TAIL
+                 for r in rows if not math.isnan(r["z"])]
+        expected = sum(tails)
+        expected_sd = math.sqrt(sum(p * (1 - p) for p in tails))
+        beyond = sum(1 for z in finite if z > INSIDE_NOISE)
+        head = [r for r in rows if r["headline"] and not math.isnan(r["z"])]
+        head_bound = NormalDist().inv_cdf(1.0 - FAMILY_ALPHA / (2 * len(head))) if head else float("nan")
+        head_max = max((abs(r["z_normal"]) for r in head), default=float("nan"))
+        head_worst = max(head, key=lambda r: abs(r["z_normal"]), default=None)
+        if head_worst is not None and head_worst["z_normal"] == 0:
+            head_worst = None
         worst = max(rows, key=lambda r: -1 if math.isnan(r["z"]) else abs(r["z"]), default=None)
         e_err, t_err = collision_errors(setting)
         use_wall = cost_basis == "wall" and not math.isnan(wall) and not math.isnan(ref_wall) and ref_wall > 0
@@ -315,9 +416,15 @@ def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="st
             "cost_basis": "wall seconds" if use_wall else ("steps x step cost" if step_costs else "steps"),
             "wall_seconds": wall, "steps": steps,
             "max_abs_z": max(finite) if finite else float("nan"),
-            "beyond_noise": sum(1 for z in finite if z > INSIDE_NOISE), "compared": len(finite),
+            "beyond_noise": beyond, "compared": len(finite),
+            "beyond_expected": expected, "beyond_bound": expected + 2.0 * expected_sd,
             "worst_metric": f"{worst['metric']} (ratio {worst['ratio']:g})" if worst and finite and max(finite) > 0 else "",
-            "inside_noise": bool(finite) and max(finite) <= INSIDE_NOISE,
+            "every_within_2": bool(finite) and max(finite) <= INSIDE_NOISE,
+            "headline_compared": len(head), "headline_max_z_normal": head_max, "headline_bound": head_bound,
+            "headline_worst": f"{head_worst['metric']} (ratio {head_worst['ratio']:g})" if head_worst else "",
+            "complete": sorted({r["ratio"] for r in runs}) == ratios,
+            "inside_noise": (sorted({r["ratio"] for r in runs}) == ratios and bool(head) and head_max <= head_bound
+                             and beyond <= expected + 2.0 * expected_sd),
             "restitution_error": e_err, "contact_time_error": t_err,
             "metrics": rows})
     settings.sort(key=lambda s: (not s["reference"], s["cost"], s["label"]))
@@ -350,46 +457,56 @@ def main(argv=None):
         out.write("\n")
     elif args.long:
         w = csv.writer(out, lineterminator="\n") if args.format == "csv" else None
-        header = ["setting", "metric", "ratio", "mean", "stderr", "replicas", "ref_mean", "ref_stderr", "z"]
+        header = ["setting", "metric", "ratio", "mean", "stderr", "replicas", "ref_mean", "ref_stderr", "z", "dof",
+                  "z_normal", "relative", "headline"]
         if w:
             w.writerow(header)
         else:
             out.write(f"{'setting':<44} {'metric':<36} {'ratio':>5} {'mean':>10} {'stderr':>9} {'ref':>10} "
-                      f"{'ref se':>9} {'z':>7}\n")
+                      f"{'ref se':>9} {'z':>7} {'z_norm':>7} {'rel':>7}  (* headline)\n")
         for s in result["settings"]:
             for r in s["metrics"]:
                 vals = [s["label"], r["metric"], r["ratio"], r["mean"], r["stderr"], r["replicas"], r["ref_mean"],
-                        r["ref_stderr"], r["z"]]
+                        r["ref_stderr"], r["z"], r["dof"], r["z_normal"], r["relative"], r["headline"]]
                 if w:
                     w.writerow(["" if isinstance(v, float) and math.isnan(v) else v for v in vals])
                 else:
-                    out.write(f"{s['label'][:44]:<44} {r['metric'][:36]:<36} {r['ratio']:>5g} {fmt(r['mean']):>10} "
+                    out.write(f"{short(s['label'], 44):<44} {r['metric'][:36]:<36} {r['ratio']:>5g} {fmt(r['mean']):>10} "
                               f"{fmt(r['stderr']):>9} {fmt(r['ref_mean']):>10} {fmt(r['ref_stderr']):>9} "
-                              f"{fmt(r['z'], '.2f'):>7}\n")
+                              f"{fmt(r['z'], '.2f'):>7} {fmt(r['z_normal'], '.2f'):>7} {fmt(r['relative'], '+.1%'):>7}"
+                              f"{' *' if r['headline'] else ''}\n")
     else:
         header = ["setting", "cost", "cost_basis", "replicas", "max_abs_z", "inside_noise", "worst_metric",
-                  "restitution_error", "contact_time_error", "beyond_noise", "compared"]
+                  "restitution_error", "contact_time_error", "beyond_noise", "compared", "beyond_expected",
+                  "beyond_bound", "headline_max_z_normal", "headline_bound", "headline_worst", "headline_compared",
+                  "every_within_2"]
         if args.format == "csv":
             w = csv.writer(out, lineterminator="\n")
             w.writerow(header)
             for s in result["settings"]:
                 w.writerow([s["label"], fmt(s["cost"], ".6g"), s["cost_basis"], s["replicas"], fmt(s["max_abs_z"], ".4g"),
                             s["inside_noise"], s["worst_metric"], fmt(s["restitution_error"], ".4g"),
-                            fmt(s["contact_time_error"], ".4g"), s["beyond_noise"], s["compared"]])
+                            fmt(s["contact_time_error"], ".4g"), s["beyond_noise"], s["compared"],
+                            fmt(s["beyond_expected"], ".4g"), fmt(s["beyond_bound"], ".4g"),
+                            fmt(s["headline_max_z_normal"], ".4g"), fmt(s["headline_bound"], ".4g"), s["headline_worst"],
+                            s["headline_compared"], s["every_within_2"]])
         else:
             out.write(f"reference: {result['reference']} (density ratios {', '.join(f'{r:g}' for r in result['ratios'])})\n")
-            out.write(f"{'setting':<48} {'cost':>7} {'reps':>4} {'max|z|':>7} {'noise':>6} {'>2':>8}  {'e err':>7} "
-                      f"{'t_c err':>7}  worst metric\n")
+            out.write(f"{'setting':<48} {'cost':>6} {'reps':>4} {'head z':>6}/{'bound':<5} {'>2':>7} {'noise':>5}  "
+                      f"{'verdict':<7} {'e err':>7} {'t_c err':>7}  worst headline metric\n")
             for s in result["settings"]:
-                out.write(f"{s['label'][:48]:<48} {fmt(s['cost'], '.3f'):>7} {s['replicas']:>4} "
-                          f"{fmt(s['max_abs_z'], '.2f'):>7} {('inside' if s['inside_noise'] else 'OUT'):>6} "
-                          f"{str(s['beyond_noise']) + '/' + str(s['compared']):>8}  "
+                out.write(f"{short(s['label'], 48):<48} {fmt(s['cost'], '.3f'):>6} {s['replicas']:>4} "
+                          f"{fmt(s['headline_max_z_normal'], '.2f'):>6}/{fmt(s['headline_bound'], '.2f'):<5} "
+                          f"{str(s['beyond_noise']) + '/' + str(s['compared']):>7} "
+                          f"{fmt(s['beyond_expected'], '.0f') + '+' + fmt(s['beyond_bound'] - s['beyond_expected'], '.0f'):>5}  "
+                          f"{('inside' if s['inside_noise'] else 'OUT' if s['complete'] else 'partial'):<7} "
                           f"{fmt(s['restitution_error'], '.2%'):>7} {fmt(s['contact_time_error'], '.2%'):>7}  "
-                          f"{s['worst_metric']}\n")
+                          f"{s['headline_worst']}\n")
             basis = {s["cost_basis"] for s in result["settings"]}
-            out.write(f"cost: relative to the reference, from {' and '.join(sorted(basis))}; inside noise: every "
-                      f"metric within {INSIDE_NOISE:g} combined standard errors of the reference; >2: metrics beyond "
-                      "that, of those compared (noise alone puts about 1 in 20 of independent metrics there)\n")
+            out.write(f"cost: relative to the reference, from {' and '.join(sorted(basis))}. head z: the largest "
+                      "|z_normal| of the headline metrics, against the family-wise 5 % bound; >2: metrics beyond "
+                      "|z| = 2, of those compared; noise: how many noise alone puts there (expected + 2 sd). Inside "
+                      "noise: both within, at every density ratio of the reference (partial: a ratio missing).\n")
     if args.out:
         with open(args.out, "w") as f:
             f.write(out.getvalue())

@@ -3,9 +3,11 @@
 //   OUT_DIR/reference.sqlite  one setting (steps_per_contact 100), ratios 0.5 and 2, 3 replicas;
 //   OUT_DIR/steps.sqlite      steps_per_contact 5, 10 and 20, the same ratios and replicas.
 // The logs are those of synthetic.h with the same seeds per replica, so every metric agrees with
-// the reference except the angle of repose, which a setting offsets by 0.5, 0.1 and 0.005 degrees:
-// about 16, 3 and 0.2 combined standard errors of its replica means (the per-run noise of the
-// late-half mean is about 0.04 degrees). Cost: wall seconds and steps in proportion to N.
+// the reference except the angle of repose, which a setting offsets by 0.5, 0.25 and 0.005 degrees:
+// about 16, 8 and 0.2 combined standard errors of its replica means (the per-run noise of the
+// late-half mean is about 0.04 degrees). With 3 replicas a side (4 degrees of freedom) 8 standard
+// errors is a normal-equivalent z of 3.2, beyond the verdict's family-wise bound (2.96 for 16
+// headline metrics); 3 would be 2.05, inside it. Cost: wall seconds and steps in proportion to N.
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -50,7 +52,7 @@ int main(int argc, char** argv) {
     const std::filesystem::path dir = argv[1];
     std::filesystem::create_directories(dir);
     write(dir / "reference.sqlite", {{100, 0.0}});
-    write(dir / "steps.sqlite", {{5, 0.5}, {10, 0.1}, {20, 0.005}});
+    write(dir / "steps.sqlite", {{5, 0.5}, {10, 0.25}, {20, 0.005}});
   } catch (const std::exception& e) {
     std::fprintf(stderr, "segwave_synthetic_accuracy_db: %s\n", e.what());
     return 1;

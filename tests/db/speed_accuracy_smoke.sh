@@ -12,11 +12,27 @@ ref=$work/reference.sqlite steps=$work/steps.sqlite
 expect() {  # description, grep pattern, file
   if grep -q -- "$2" "$3"; then echo "ok: $1"; else echo "FAIL: $1 (no '$2' in $3)"; cat "$3"; fail=1; fi
 }
+# The t tail behind the verdict against closed forms: dof 1 (Cauchy) P(|T| > t) = 1 - 2 atan(t) / pi,
+# dof 2: 1 - t / sqrt(2 + t^2); a large dof tends to the normal tail (4.55 % beyond 2); the
+# normal-equivalent z of a normal-like t is itself.
+if PYTHONPATH="$scripts" "$py" -c '
+import math, speed_accuracy as s
+for t in (0.3, 1.0, 2.0, 5.0, 40.0):
+    assert abs(s.t_tail(t, 1) - (1 - 2 * math.atan(t) / math.pi)) < 1e-13, t
+    assert abs(s.t_tail(t, 2) - (1 - t / math.sqrt(2 + t * t))) < 1e-13, t
+assert abs(s.t_tail(2.0, 1e7) - 0.0455002638963584) < 1e-7  # t tends to normal as 1/dof
+assert abs(s.normal_equivalent(2.0, 1e7) - 2.0) < 1e-5 and abs(s.normal_equivalent(-3.0, 4) + 2.0543) < 1e-4
+assert abs(s.welch_dof(1.0, 3, 1.0, 3) - 4.0) < 1e-12
+'; then echo "ok: t tails"; else echo "FAIL: t tails"; fail=1; fi
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --format csv --out "$work/table.csv"
 # setting,cost,cost_basis,replicas,max_abs_z,inside_noise,worst_metric,...
 expect "the reference comes first, cost 1, inside noise" '^reference,1,steps,3,0,True' "$work/table.csv"
 expect "N = 20 (0.2 standard errors off) is inside noise" '^numerics.steps_per_contact=20,0.2,steps,3,[0-9.e-]*,True,' "$work/table.csv"
 expect "N = 10 (3 standard errors off) is not" '^numerics.steps_per_contact=10,0.1,steps,3,[0-9.e-]*,False,angle_of_repose' "$work/table.csv"
+# ...,beyond_noise,compared,beyond_expected,beyond_bound,headline_max_z_normal,headline_bound,headline_worst,
+# headline_compared,every_within_2: 16 headline metrics (8 a ratio), bound Phi^-1(1 - 0.05/32) = 2.955
+expect "N = 10: its headline angle of repose beyond the family-wise bound" '^numerics.steps_per_contact=10,.*,3\.[0-9]*,2\.955[0-9]*,angle_of_repose@late (ratio [0-9.]*),16,False$' "$work/table.csv"
+expect "N = 20: the headline z well inside, every metric within 2" '^numerics.steps_per_contact=20,.*,0\.[0-9]*,2\.955[0-9]*,angle_of_repose@late (ratio [0-9.]*),16,True$' "$work/table.csv"
 expect "N = 5 is not, on the angle of repose" '^numerics.steps_per_contact=5,0.05,steps,3,[0-9.e-]*,False,angle_of_repose' "$work/table.csv"
 # The cost from the recorded wall seconds, and steps weighted by a per-step cost.
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --cost wall --format csv --out "$work/wall.csv"
@@ -29,7 +45,9 @@ expect "--step-cost: N = 10 unchanged" '^numerics.steps_per_contact=10,0.1,steps
 run 1 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --step-cost numerics.integrator=predictor_verlet
 run 1 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --step-cost numerics.integrator=predictor_verlet=-1
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --format csv --long --out "$work/long.csv"
-expect "the long table has q_mean of both ratios, zero difference" '^numerics.steps_per_contact=5,q_mean@late,0.5,.*,0.0$' "$work/long.csv"
+# ...,z,dof,z_normal,relative,headline: zero difference, 4 degrees of freedom (3 replicas a side)
+expect "the long table has q_mean of both ratios, zero difference" '^numerics.steps_per_contact=5,q_mean@late,0.5,.*,0.0,[34]\.[0-9]*,0.0,0.0,False$' "$work/long.csv"
+expect "the angle of repose is a headline metric, its z as a normal z" '^numerics.steps_per_contact=10,angle_of_repose@late,2.0,.*,3\.[0-9]*,[+0-9.e-]*,True$' "$work/long.csv"
 expect "and the profile halves" 'q\[z<0\]@late' "$work/long.csv"
 expect "and summary columns" ',q_inf,2.0,' "$work/long.csv"
 if grep -q 'max_overlap' "$work/long.csv"; then echo "FAIL: diagnostics listed without --all"; fail=1; else echo "ok: no diagnostics"; fi
