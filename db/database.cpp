@@ -700,15 +700,6 @@ void Database::ingest_run(const RunRow& run, const ObservationLog& log, const Pl
   tx.commit();
 }
 
-bool Database::delete_run(const std::string& key) {
-  Transaction tx(*this);
-  Statement s(db_, "DELETE FROM runs WHERE key = ?1", path_);  // cascades to samples, profile, summary
-  s.bind(1, key).run();
-  const bool deleted = sqlite3_changes(db_) > 0;
-  tx.commit();
-  return deleted;
-}
-
 std::optional<StudyRow> Database::study() const {
   Statement s(db_, "SELECT name, sweep_path, sweep_text, created_at, updated_at FROM study WHERE id = 1", path_);
   if (!s.step()) return std::nullopt;

@@ -77,8 +77,6 @@ class Database {
   // same arguments give the same rows. Throws std::invalid_argument for an inconsistent log or
   // window (nothing written).
   void ingest_run(const RunRow& run, const ObservationLog& log, const PlateauWindow& window);
-  // Removes a run and its observations; false if there was none.
-  bool delete_run(const std::string& key);
 
   // --- reads ---
   std::optional<StudyRow> study() const;

@@ -21,7 +21,7 @@ namespace {
 
 constexpr double kNaN = kNoValue;
 
-double sphere_volume(double r) { return 4.0 / 3.0 * std::numbers::pi * r * r * r; }
+double sphere_volume_of_radius(double r) { return 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
 std::string number(double v) {
   char buf[32];
@@ -250,7 +250,7 @@ SegregationProfile segregation_profile(const SimulationState& s, double drum_rad
     slice_of[i] = bin_index(x.z() + half_length, p.slice_width, n_slices);
     r_perp[i] = std::sqrt(x.x() * x.x() + x.y() * x.y());
     ring_of[i] = bin_index(r_perp[i] * K, drum_radius, K);  // r_perp / (R / K); r_perp >= R: outer ring
-    volume_of[i] = sphere_volume(s.radius[i]);
+    volume_of[i] = sphere_volume_of_radius(s.radius[i]);
   }
   std::vector<std::size_t> members(n);
   std::iota(members.begin(), members.end(), std::size_t{0});

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <numbers>
 #include <string>
 #include <variant>
 
@@ -18,6 +19,12 @@ struct SpeciesParams {
   double diameter;  // [m]
   double density;   // [kg/m^3]
 };
+
+// The volume of a sphere of this diameter [m^3] (pi / 6 d^3, the one formula of the scene's
+// counts and the masses).
+inline double sphere_volume_of_diameter(double diameter) {
+  return std::numbers::pi / 6.0 * diameter * diameter * diameter;
+}
 
 struct DrumParams {
   double radius = 0.035;   // inner radius of the mantle [m]

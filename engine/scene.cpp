@@ -12,7 +12,6 @@
 namespace segwave {
 
 namespace {
-double sphere_volume(double d) { return std::numbers::pi / 6.0 * d * d * d; }
 
 std::string count_text(double v) {
   char buf[32];
@@ -59,8 +58,8 @@ std::vector<Vec3> lattice_sites(bool fcc, double spacing, double reach, double z
 
 ParticleCounts particle_counts(const SimulationParams& p) {
   const SceneParams& sc = p.scene;
-  const double v_small = sphere_volume(sc.species[kSmall].diameter);
-  const double v_large = sphere_volume(sc.species[kLarge].diameter);
+  const double v_small = sphere_volume_of_diameter(sc.species[kSmall].diameter);
+  const double v_large = sphere_volume_of_diameter(sc.species[kLarge].diameter);
   ParticleCounts c;
   // The counts in double first: llround of a count beyond int64 is undefined.
   double small = 0, large = 0;

@@ -37,7 +37,6 @@ void require(bool ok, const std::string& key, double value, const std::string& a
   if (!ok) throw std::invalid_argument(key + " = " + fmt(value) + ": " + allowed);
 }
 
-double sphere_volume(double d) { return std::numbers::pi / 6.0 * d * d * d; }
 
 }  // namespace
 
@@ -123,7 +122,7 @@ DerivedConstants derive_constants(const SimulationParams& p, const bool present[
     const double d = p.scene.species[s].diameter;
     c.species_present[s] = present[s];
     c.radius[s] = 0.5 * d;
-    c.mass[s] = p.scene.species[s].density * sphere_volume(d);
+    c.mass[s] = p.scene.species[s].density * sphere_volume_of_diameter(d);
     c.inv_mass[s] = 1.0 / c.mass[s];
     c.inv_inertia[s] = c.rotation ? 1.0 / (0.4 * c.mass[s] * c.radius[s] * c.radius[s]) : 0.0;
     c.gamma_n_pw[s] = normal_damping(c.k_n, c.mass[s], p.contact.restitution_pw);

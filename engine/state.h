@@ -73,8 +73,10 @@ struct SimulationState {
   std::size_t size() const { return id.size(); }
 };
 
-// 64-bit FNV-1a over the bits of every per-particle array (in id order) and the counters:
-// equal hashes mean bit-identical states.
+// 64-bit FNV-1a over the bits of every per-particle array, in storage order (not id order: a
+// neighbour-list rebuild re-sorts the arrays, and the same particles stored in another order
+// hash differently), then the counters and the observation log: equal hashes mean
+// bit-identical states.
 uint64_t state_hash(const SimulationState& s);
 std::string hex64(uint64_t v);
 

@@ -422,17 +422,6 @@ TEST(DatabaseRuns, RunRowRoundTripsEveryField) {
   EXPECT_THROW(db.upsert_run(bad), DatabaseError);
 }
 
-TEST(DatabaseRuns, DeleteRunRemovesItsObservations) {
-  Database db(":memory:");
-  ingest(db, 2.0, 0);
-  ingest(db, 2.0, 1);
-  EXPECT_TRUE(db.delete_run(test::synthetic_key(2.0, 0)));
-  EXPECT_FALSE(db.delete_run(test::synthetic_key(2.0, 0)));
-  EXPECT_EQ(db.runs().size(), 1u);
-  EXPECT_EQ(db.query_profile(2.0).rows.size(), 121u * 14u);
-  EXPECT_FALSE(db.summary(test::synthetic_key(2.0, 0)).has_value());
-}
-
 TEST(DatabaseStudy, UpsertStudyKeepsOneRowAndItsCreationTime) {
   Database db(":memory:");
   db.upsert_study("quick", "examples/quick.toml", "a = 1\n");
