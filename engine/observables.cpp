@@ -13,6 +13,7 @@
 #include <string>
 
 #include "hash.h"
+#include "number_text.h"
 #include "rng.h"
 
 namespace segwave {
@@ -23,11 +24,7 @@ constexpr double kNaN = kNoValue;
 
 double sphere_volume_of_radius(double r) { return 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string number(double v) { return text17(v); }
 
 void require_positive(const char* key, double v) {
   if (!(std::isfinite(v) && v > 0.0))

@@ -8,17 +8,14 @@
 #include <type_traits>
 
 #include "hash.h"
+#include "number_text.h"
 #include "state.h"
 
 namespace segwave {
 
 namespace {
 
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string num(double v) { return text17(v); }
 std::string num(int64_t v) { return std::to_string(v); }
 std::string num(uint64_t v) { return std::to_string(v); }
 std::string flag(bool b) { return b ? "true" : "false"; }

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <utility>
 
+#include "number_text.h"
 #include "shared_fs.h"
 #include "version.h"
 
@@ -289,13 +290,6 @@ SeriesEntry series_entry(const fs::path& path) {
   return e;
 }
 
-// 17 significant digits: the XDMF time parses back to the snapshot's time.
-std::string exact(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 std::string xdmf_text(const std::vector<SeriesEntry>& entries) {
   std::ostringstream x;
   x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
@@ -311,7 +305,7 @@ std::string xdmf_text(const std::vector<SeriesEntry>& entries) {
     };
     const std::string n3 = n + " 3";
     x << "      <Grid Name=\"step " << e.step << "\" GridType=\"Uniform\">\n"
-      << "        <Time Value=\"" << exact(e.time) << "\"/>\n"
+      << "        <Time Value=\"" << text17(e.time)  /* reads back to the snapshot's time */ << "\"/>\n"
       // One vertex cell per particle; id is a permutation of 0..N-1, so it lists every row once.
       << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n << "\" NodesPerElement=\"1\">\n";
     item(n.c_str(), "Int", 4, "id");

@@ -7,6 +7,8 @@
 
 #include <unistd.h>
 
+#include "number_text.h"
+
 namespace po = boost::program_options;
 
 namespace segwave {
@@ -32,11 +34,7 @@ bool parse_options(const std::string& command, const std::vector<std::string>& a
   return true;
 }
 
-std::string format_double(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string format_double(double v) { return text17(v); }
 
 const char* signal_name(int sig) {
   switch (sig) {

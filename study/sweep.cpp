@@ -18,6 +18,7 @@
 #include <set>
 #include <sstream>
 
+#include "number_text.h"
 #include "scene.h"
 #include "simulation.h"
 
@@ -156,11 +157,6 @@ std::string brief(double v) {
   return buf;
 }
 
-std::string text17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 // Rounds to 12 significant digits, so that a range's start + k * step reads as written (0.3, not
 // 0.30000000000000004) and equals the same value in a list.
