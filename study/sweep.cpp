@@ -1214,6 +1214,52 @@ void Loader::expand(Sweep& s) {
   }
 }
 
+// toml++ reports an array or inline table left open where parsing gives up, which can be the next
+// table header many lines on. Where the error's line follows a "key = " line whose brackets are
+// not closed by then, this names that key and line too ("" otherwise). Quotes and comments are
+// skipped; a multi-line string is not followed (a rare case: the error is then told as toml++ has it).
+std::string unclosed_value_before(const std::string& text, std::size_t error_line) {
+  std::vector<std::string> lines;
+  for (std::size_t pos = 0; pos <= text.size();) {
+    const std::size_t end = std::min(text.find('\n', pos), text.size());
+    lines.push_back(text.substr(pos, end - pos));
+    pos = end + 1;
+  }
+  std::size_t start = 0;  // 1-based line of the last "key =" before the error line
+  std::string key;
+  int depth = 0;
+  for (std::size_t n = 1; n < error_line && n <= lines.size(); ++n) {
+    const std::string& line = lines[n - 1];
+    std::size_t i = line.find_first_not_of(" \t");
+    if (depth == 0) {
+      if (i == std::string::npos || line[i] == '#' || line[i] == '[') continue;
+      const std::size_t eq = line.find('=', i);
+      if (eq == std::string::npos) continue;
+      start = n;
+      key = line.substr(i, line.find_last_not_of(" \t", eq - 1) + 1 - i);
+      i = eq + 1;
+    }
+    char quote = 0;
+    for (; i < line.size(); ++i) {
+      const char c = line[i];
+      if (quote) {
+        if (c == '\\' && quote == '"') ++i;
+        else if (c == quote) quote = 0;
+      } else if (c == '"' || c == '\'') {
+        quote = c;
+      } else if (c == '#') {
+        break;
+      } else if (c == '[' || c == '{') {
+        ++depth;
+      } else if (c == ']' || c == '}') {
+        depth = std::max(0, depth - 1);
+      }
+    }
+  }
+  if (depth <= 0 || start == 0) return "";
+  return " (the value of " + key + ", which begins at line " + std::to_string(start) + ", is not closed)";
+}
+
 Sweep Loader::load() {
   Sweep s;
   s.text = read_text();
@@ -1224,7 +1270,8 @@ Sweep Loader::load() {
   } catch (const toml::parse_error& e) {
     const toml::source_position b = e.source().begin;
     throw SweepError(display_ + ":" + std::to_string(b.line) + ":" + std::to_string(b.column) + ": not valid TOML: " +
-                     std::string(e.description()) + "; expected a TOML sweep file (docs/sweep-files.md)");
+                     std::string(e.description()) + unclosed_value_before(s.text, b.line) +
+                     "; expected a TOML sweep file (docs/sweep-files.md)");
   }
   walk(root);
   throw_collected();

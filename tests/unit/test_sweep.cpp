@@ -554,6 +554,13 @@ INSTANTIATE_TEST_SUITE_P(Corpus, BadSweep, ::testing::Values(
   BadCase{"table_as_a_value", "drum = 3\n[sweep]\ndensity_ratio = [1]\n",
           {":1:8: drum = 3: wrong type (an integer); allowed: a table [drum]"}},
   BadCase{"not_toml", "this is { not toml\n", {":1:6: not valid TOML", "expected a TOML sweep file"}},
+  // toml++ locates an unclosed array or inline table where it gives up (the next table header):
+  // the message also names the key and the line where the value began.
+  BadCase{"unclosed_array", "[study]\nname = \"x\"\n\n[sweep]\ndensity_ratio = [0.5, # comment ]\n  2.0\n\n[run]\nduration = 1.0\n",
+          {":8:1: not valid TOML", "(the value of density_ratio, which begins at line 5, is not closed)"}},
+  // (An inline table cannot span lines in TOML, so toml++ already reports it on its own line.)
+  BadCase{"unclosed_axis_list", "[sweep]\ndensity_ratio = [1]\n[sweep.axes]\n\"numerics.integrator\" = [\"velocity_verlet\",\n  \"predictor_verlet]\"\n[run]\nduration = 1.0\n",
+          {":6:", "not valid TOML", "(the value of \"numerics.integrator\", which begins at line 4, is not closed)"}},
   BadCase{"json_instead_of_toml", "{\"sweep\": {\"density_ratio\": [1]}}\n", {":1:1: not valid TOML"}},
   BadCase{"binary_garbage", "\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", {":1:", "not valid TOML"}},
   BadCase{"duplicate_key", "[drum]\nradius = 0.02\nradius = 0.03\n[sweep]\ndensity_ratio = [1]\n",
@@ -708,4 +715,18 @@ TEST_F(SweepFile, AccuracyChartFilesVaryOneKnobEachAroundTheReference) {
     }
   }
   EXPECT_EQ(files, knobs.size() + 1);
+}
+
+TEST_F(SweepFile, ASyntaxErrorAfterClosedValuesNamesNoEarlierLine) {
+  // The note on an unclosed value appears only where one is open: not for a repeated key after
+  // closed arrays and tables, nor for a bracket inside a string or a comment.
+  const fs::path file = write("bad.toml", "[sweep]\ndensity_ratio = [0.5, \"]\", 2] # [\n[drum]\nradius = 0.02\nradius = 0.03\n");
+  try {
+    load_sweep(file);
+    FAIL() << "loaded without error";
+  } catch (const SweepError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(":5:"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find("is not closed"), std::string::npos) << msg;
+  }
 }
