@@ -756,7 +756,7 @@ void Simulation::Arrival::Report::add(const Report& o) {
 // The pair pass before that decision writes only the force sums, which the particle pass of a
 // step rewrites, so it is simply repeated after a rebuild. A stop for a blow-up in step k is
 // decided in step k + 1, after the threads have moved their particles once more: run()
-// then repeats the steps from its snapshot one at a time, which stops exactly after step k.
+// then repeats the steps from its rewind point one at a time, which stops exactly after step k.
 // Every particle's arithmetic is that of a single thread, in the same order (bits identical
 // for any thread count and any split into calls).
 Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode, bool drifted) {
@@ -1113,7 +1113,7 @@ void Simulation::set_threads(int threads) {
 
 void Simulation::run(int64_t n, bool omega_on) { run_steps(n, omega_on, /*lagged=*/true, /*drifted=*/false); }
 
-// `lagged`: several steps per parallel region, with a snapshot to repeat them from should one
+// `lagged`: several steps per parallel region, with a rewind point to repeat them from should one
 // blow up (advance() decides that a step later); otherwise one step per region. `drifted`:
 // the opening kick and drift of the first step are done.
 void Simulation::run_steps(int64_t n, bool omega_on, bool lagged, bool drifted) {
@@ -1122,8 +1122,8 @@ void Simulation::run_steps(int64_t n, bool omega_on, bool lagged, bool drifted) 
   while (n > 0) {
     const int64_t m = lagged ? n : 1;
     if (m > 1) {
-      snapshot(/*save=*/true);
-      snapshot_.drifted = drifted;
+      rewind_point(/*save=*/true);
+      rewind_.drifted = drifted;
     }
     const Outcome o = advance(m, wall_omega, Mode::steps, drifted);
     count_steps(o.steps, omega_on);
@@ -1133,10 +1133,10 @@ void Simulation::run_steps(int64_t n, bool omega_on, bool lagged, bool drifted) 
       rebuild_neighbors(/*resort=*/true);
       drifted = true;
     } else if (o.stop == Outcome::Stop::blowup) {
-      // Repeat the region's steps one at a time from the snapshot: they stop after the step
+      // Repeat the region's steps one at a time from the rewind point: they stop after the step
       // that blew up, with the state as it was then.
-      snapshot(/*save=*/false);
-      run_steps(o.steps, omega_on, /*lagged=*/false, snapshot_.drifted);
+      rewind_point(/*save=*/false);
+      run_steps(o.steps, omega_on, /*lagged=*/false, rewind_.drifted);
       throw std::logic_error("Simulation: repeating the steps before a blow-up did not reproduce it");
     } else if (bad_value_ || max_ratio_ > s.params.numerics.blowup_overlap_fraction) {
       report_blowup();
@@ -1144,9 +1144,9 @@ void Simulation::run_steps(int64_t n, bool omega_on, bool lagged, bool drifted) 
   }
 }
 
-// Copies the particle arrays and counters to the snapshot (save) or back. The particle order
-// and the list are those of the snapshot: a region ends at a rebuild.
-void Simulation::snapshot(bool save) {
+// Copies the particle arrays and counters to the rewind point (save) or back. The particle order
+// and the list are those of the rewind point: a region ends at a rebuild.
+void Simulation::rewind_point(bool save) {
   SimulationState& s = state_;
   const auto copy = [save](auto& live, auto& kept) {
     if (save) {
@@ -1155,19 +1155,19 @@ void Simulation::snapshot(bool save) {
       live = kept;
     }
   };
-  copy(s.position, snapshot_.position);
-  copy(s.velocity, snapshot_.velocity);
-  copy(s.omega, snapshot_.omega);
-  copy(s.force, snapshot_.force);
-  copy(s.torque, snapshot_.torque);
-  copy(s.wall_spring, snapshot_.wall_spring);
-  copy(wall_mask_, snapshot_.wall_mask);
-  copy(half_velocity_, snapshot_.half_velocity);
-  copy(half_omega_, snapshot_.half_omega);
-  copy(s.step, snapshot_.step);
-  copy(s.time, snapshot_.time);
-  copy(s.drum_angle, snapshot_.drum_angle);
-  copy(max_disp_sq_, snapshot_.max_disp_sq);
+  copy(s.position, rewind_.position);
+  copy(s.velocity, rewind_.velocity);
+  copy(s.omega, rewind_.omega);
+  copy(s.force, rewind_.force);
+  copy(s.torque, rewind_.torque);
+  copy(s.wall_spring, rewind_.wall_spring);
+  copy(wall_mask_, rewind_.wall_mask);
+  copy(half_velocity_, rewind_.half_velocity);
+  copy(half_omega_, rewind_.half_omega);
+  copy(s.step, rewind_.step);
+  copy(s.time, rewind_.time);
+  copy(s.drum_angle, rewind_.drum_angle);
+  copy(max_disp_sq_, rewind_.max_disp_sq);
   if (!save) publish_shadow_all();
 }
 

@@ -142,7 +142,7 @@ class Simulation {
   Outcome advance(int64_t m, double wall_omega, Mode mode, bool drifted);
   void run_steps(int64_t n, bool omega_on, bool lagged, bool drifted);
   void count_steps(int64_t k, bool omega_on);
-  void snapshot(bool save);  // state -> snapshot_ (save) or back
+  void rewind_point(bool save);  // state -> rewind_ (save) or back
   [[noreturn]] void report_blowup() const;
   double max_displacement_sq() const;
   std::pair<int, int> thread_rows() const;  // this OpenMP thread's block of particles
@@ -193,7 +193,7 @@ class Simulation {
   int sync_size_ = 0;
   int64_t epoch_ = 0;
   // The state at the start of a region of several steps, to repeat them from after a blow-up.
-  struct Snapshot {
+  struct RewindPoint {
     std::vector<Vec3> position, velocity, omega, force, torque;
     std::array<std::vector<Vec3>, kNumWallSurfaces> wall_spring;
     std::vector<uint8_t> wall_mask;
@@ -201,7 +201,7 @@ class Simulation {
     int64_t step = 0;
     double time = 0.0, drum_angle = 0.0, max_disp_sq = 0.0;
     bool drifted = false;
-  } snapshot_;
+  } rewind_;
   // reach_[i]: the largest partner index of rows 0 .. i (-1 if none), set at list builds.
   std::vector<int32_t> reach_;
   // Copies of x, v, w (same indices) that each thread writes for the particles that boundary
