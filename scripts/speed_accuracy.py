@@ -40,7 +40,9 @@ mean over the replicas of the summed wall seconds of a setting's runs (recorded 
 checkpoints), where every run has them. Steps are the default because wall seconds on a shared
 host measure its load as much as the setting (runs of one chart measured 7e6 to 2.3e7
 particle-steps/s per core on the same 2-core host, docs/speed-accuracy.md). Binary-collision metrics (head-on, the setting's integrator, N and
-restitution; analytic, no database): the worst-case-over-phase relative errors of e and t_c.
+restitution; analytic, no database): the worst-case-over-phase relative errors of e and t_c, and
+the error of e averaged over the phases (what a bed of many collisions realises: velocity
+Verlet's error changes sign with the phase and mostly cancels, predictor Verlet's does not).
 
 usage: speed_accuracy.py --reference REF.sqlite DB.sqlite [DB.sqlite ...]
                          [--cost steps|wall] [--step-cost KEY=VALUE=FACTOR ...]
@@ -280,27 +282,29 @@ def collision(integrator, n, e, phase, clip):
 
 
 def collision_errors(setting):
-    """Worst case over 40 contact phases of |e / e_target - 1| and |t / t_c - 1| (pairs)."""
+    """Worst case over 40 contact phases of |e / e_target - 1| and |t / t_c - 1| (pairs), and the
+    error of the phase-mean e (what a bed of many collisions at random phases realises)."""
     integrator = setting.get("numerics.integrator", "velocity_verlet")
     try:
         n = float(setting.get("numerics.steps_per_contact", "20"))
         e = float(setting.get("contact.restitution_pp", "0.58"))
     except ValueError:
-        return float("nan"), float("nan")
+        return float("nan"), float("nan"), float("nan")
     if float(setting.get("numerics.dt", "0")) > 0:
-        return float("nan"), float("nan")  # a fixed dt: N differs per pair kind
+        return float("nan"), float("nan"), float("nan")  # a fixed dt: N differs per pair kind
     clip = setting.get("contact.clip_attraction", "false") == "true"
     target = e
     if clip:  # the clipped dashpot's own closed form (docs/physics.md)
         zeta = damping_ratio(e)
         target = e * math.exp(2 * zeta * math.asin(zeta) / math.sqrt(1 - zeta * zeta))
-    worst_e = worst_t = 0.0
+    worst_e = worst_t = sum_e = 0.0
     for k in range(40):
         e_k, t_k = collision(integrator, n, e, (k + 0.5) / 40, clip)
         worst_e = max(worst_e, abs(e_k / target - 1))
+        sum_e += e_k
         if not clip:
             worst_t = max(worst_t, abs(t_k - 1))
-    return worst_e, (worst_t if not clip else float("nan"))
+    return worst_e, (worst_t if not clip else float("nan")), abs(sum_e / 40 / target - 1)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -405,7 +409,7 @@ def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="st
         if head_worst is not None and head_worst["z_normal"] == 0:
             head_worst = None
         worst = max(rows, key=lambda r: -1 if math.isnan(r["z"]) else abs(r["z"]), default=None)
-        e_err, t_err = collision_errors(setting)
+        e_err, t_err, e_mean_err = collision_errors(setting)
         use_wall = cost_basis == "wall" and not math.isnan(wall) and not math.isnan(ref_wall) and ref_wall > 0
         ref_work = ref_steps * step_factor(reference, step_costs)
         work = steps * step_factor(setting, step_costs)
@@ -425,7 +429,7 @@ def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="st
             "complete": sorted({r["ratio"] for r in runs}) == ratios,
             "inside_noise": (sorted({r["ratio"] for r in runs}) == ratios and bool(head) and head_max <= head_bound
                              and beyond <= expected + 2.0 * expected_sd),
-            "restitution_error": e_err, "contact_time_error": t_err,
+            "restitution_error": e_err, "contact_time_error": t_err, "restitution_error_mean": e_mean_err,
             "metrics": rows})
     settings.sort(key=lambda s: (not s["reference"], s["cost"], s["label"]))
     return {"reference": reference_path, "ratios": ratios, "settings": settings}
@@ -479,7 +483,7 @@ def main(argv=None):
         header = ["setting", "cost", "cost_basis", "replicas", "max_abs_z", "inside_noise", "worst_metric",
                   "restitution_error", "contact_time_error", "beyond_noise", "compared", "beyond_expected",
                   "beyond_bound", "headline_max_z_normal", "headline_bound", "headline_worst", "headline_compared",
-                  "every_within_2"]
+                  "every_within_2", "restitution_error_mean"]
         if args.format == "csv":
             w = csv.writer(out, lineterminator="\n")
             w.writerow(header)
@@ -489,19 +493,19 @@ def main(argv=None):
                             fmt(s["contact_time_error"], ".4g"), s["beyond_noise"], s["compared"],
                             fmt(s["beyond_expected"], ".4g"), fmt(s["beyond_bound"], ".4g"),
                             fmt(s["headline_max_z_normal"], ".4g"), fmt(s["headline_bound"], ".4g"), s["headline_worst"],
-                            s["headline_compared"], s["every_within_2"]])
+                            s["headline_compared"], s["every_within_2"], fmt(s["restitution_error_mean"], ".4g")])
         else:
             out.write(f"reference: {result['reference']} (density ratios {', '.join(f'{r:g}' for r in result['ratios'])})\n")
             out.write(f"{'setting':<48} {'cost':>6} {'reps':>4} {'head z':>6}/{'bound':<5} {'>2':>7} {'noise':>5}  "
-                      f"{'verdict':<7} {'e err':>7} {'t_c err':>7}  worst headline metric\n")
+                      f"{'verdict':<7} {'e worst':>7} {'e mean':>7} {'t_c err':>7}  worst headline metric\n")
             for s in result["settings"]:
                 out.write(f"{short(s['label'], 48):<48} {fmt(s['cost'], '.3f'):>6} {s['replicas']:>4} "
                           f"{fmt(s['headline_max_z_normal'], '.2f'):>6}/{fmt(s['headline_bound'], '.2f'):<5} "
                           f"{str(s['beyond_noise']) + '/' + str(s['compared']):>7} "
                           f"{fmt(s['beyond_expected'], '.0f') + '+' + fmt(s['beyond_bound'] - s['beyond_expected'], '.0f'):>5}  "
                           f"{('inside' if s['inside_noise'] else 'OUT' if s['complete'] else 'partial'):<7} "
-                          f"{fmt(s['restitution_error'], '.2%'):>7} {fmt(s['contact_time_error'], '.2%'):>7}  "
-                          f"{s['headline_worst']}\n")
+                          f"{fmt(s['restitution_error'], '.2%'):>7} {fmt(s['restitution_error_mean'], '.2%'):>7} "
+                          f"{fmt(s['contact_time_error'], '.2%'):>7}  {s['headline_worst']}\n")
             basis = {s["cost_basis"] for s in result["settings"]}
             out.write(f"cost: relative to the reference, from {' and '.join(sorted(basis))}. head z: the largest "
                       "|z_normal| of the headline metrics, against the family-wise 5 % bound; >2: metrics beyond "

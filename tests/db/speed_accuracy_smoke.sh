@@ -30,9 +30,9 @@ expect "the reference comes first, cost 1, inside noise" '^reference,1,steps,3,0
 expect "N = 20 (0.2 standard errors off) is inside noise" '^numerics.steps_per_contact=20,0.2,steps,3,[0-9.e-]*,True,' "$work/table.csv"
 expect "N = 10 (3 standard errors off) is not" '^numerics.steps_per_contact=10,0.1,steps,3,[0-9.e-]*,False,angle_of_repose' "$work/table.csv"
 # ...,beyond_noise,compared,beyond_expected,beyond_bound,headline_max_z_normal,headline_bound,headline_worst,
-# headline_compared,every_within_2: 16 headline metrics (8 a ratio), bound Phi^-1(1 - 0.05/32) = 2.955
-expect "N = 10: its headline angle of repose beyond the family-wise bound" '^numerics.steps_per_contact=10,.*,3\.[0-9]*,2\.955[0-9]*,angle_of_repose@late (ratio [0-9.]*),16,False$' "$work/table.csv"
-expect "N = 20: the headline z well inside, every metric within 2" '^numerics.steps_per_contact=20,.*,0\.[0-9]*,2\.955[0-9]*,angle_of_repose@late (ratio [0-9.]*),16,True$' "$work/table.csv"
+# headline_compared,every_within_2,restitution_error_mean: 16 headline metrics (8 a ratio), bound Phi^-1(1 - 0.05/32) = 2.955
+expect "N = 10: its headline angle of repose beyond the family-wise bound" '^numerics.steps_per_contact=10,.*,3\.[0-9]*,2\.955[0-9]*,angle_of_repose@late (ratio [0-9.]*),16,False,[0-9.e-]*$' "$work/table.csv"
+expect "N = 20: the headline z well inside, every metric within 2" '^numerics.steps_per_contact=20,.*,0\.[0-9]*,2\.955[0-9]*,angle_of_repose@late (ratio [0-9.]*),16,True,[0-9.e-]*$' "$work/table.csv"
 expect "N = 5 is not, on the angle of repose" '^numerics.steps_per_contact=5,0.05,steps,3,[0-9.e-]*,False,angle_of_repose' "$work/table.csv"
 # The cost from the recorded wall seconds, and steps weighted by a per-step cost.
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --cost wall --format csv --out "$work/wall.csv"
@@ -53,6 +53,9 @@ expect "and summary columns" ',q_inf,2.0,' "$work/long.csv"
 if grep -q 'max_overlap' "$work/long.csv"; then echo "FAIL: diagnostics listed without --all"; fail=1; else echo "ok: no diagnostics"; fi
 run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" "$steps" --format json --out "$work/table.json"
 expect "json has the restitution error" '"restitution_error"' "$work/table.json"
+# Velocity Verlet's restitution error changes sign with the contact phase: at N = 5 the worst
+# phase is 20 % off, the mean over phases (what a bed realises) 0.35 %.
+expect "json has the phase-mean restitution error" '"restitution_error_mean": 0.00348' "$work/table.json"
 run 0 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$steps" --out "$work/chart.png"
 check_png plot_speed_accuracy "$work/chart.png"
 run 0 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$steps" --metric angle_of_repose@late --out "$work/one.png"
