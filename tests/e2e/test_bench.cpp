@@ -258,4 +258,19 @@ TEST(Bench, CostGrowthScriptTabulatesSpeedAndMemoryPerSize) {
   EXPECT_EQ(rows.find("\"hash_ok\": false"), std::string::npos) << rows;
   EXPECT_NE(rows.find("\"particles\": " + std::to_string(2 * std::stoi(n))), std::string::npos) << rows;
   EXPECT_NE(out.find("bytes/sph"), std::string::npos) << out;
+  // The chart of it: a PNG; a file without rows is refused with a message and writes nothing.
+  const fs::path png = dir / "growth.png";
+  ASSERT_EQ(e2e::wait_exit(e2e::spawn({"/usr/bin/python3", std::string(SEGWAVE_SOURCE_DIR) + "/scripts/plot_cost_growth.py",
+                                        json.string(), "--out", png.string()},
+                                       (dir / "plot.out").string())),
+            0)
+      << slurp(dir / "plot.out");
+  EXPECT_EQ(slurp(png).substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  std::ofstream(dir / "empty.json") << "{\"rows\": []}\n";
+  EXPECT_EQ(e2e::wait_exit(e2e::spawn({"/usr/bin/python3", std::string(SEGWAVE_SOURCE_DIR) + "/scripts/plot_cost_growth.py",
+                                        (dir / "empty.json").string(), "--out", (dir / "x.png").string()},
+                                       (dir / "bad.out").string())),
+            1);
+  EXPECT_NE(slurp(dir / "bad.out").find("no \"rows\""), std::string::npos) << slurp(dir / "bad.out");
+  EXPECT_FALSE(fs::exists(dir / "x.png"));
 }
