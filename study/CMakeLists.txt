@@ -6,6 +6,7 @@ add_library(segwave_study
   cmd_stability.cpp
   cmd_worker.cpp
   worker.cpp
+  run_loop.cpp
   progress.cpp
   sweep.cpp
   run_dir.cpp

@@ -1,6 +1,8 @@
 // `study drum`: one drum run with live progress, printing its observables as it goes:
 // kinetic energy per particle, the largest overlap, contacts per particle, the dynamic angle
 // of repose [degrees], the slice-averaged segregation q and the wave front (docs/observables.md).
+// It steps with the study worker's loop (run_loop.h), so that `--params` of a study's run replays
+// that run to the same bits.
 #include <omp.h>
 
 #include <chrono>
@@ -10,7 +12,10 @@
 
 #include "cli_util.h"
 #include "observations.h"
+#include "number_text.h"
 #include "presets.h"
+#include "run_dir.h"
+#include "run_loop.h"
 #include "scene.h"
 #include "simulation.h"
 
@@ -18,76 +23,103 @@ namespace po = boost::program_options;
 
 namespace segwave {
 
+namespace {
+constexpr int64_t kDrumMaxChunk = 4096;  // steps per engine call between samples (none of the bits depend on it)
+}  // namespace
+
 int cmd_drum(const std::vector<std::string>& args) {
   double ratio = 2.0, duration = 2.0, sample = 0.1, spc = 20.0, stiffness = 1.0;
   int threads = 0;
   uint64_t seed = 1;
-  std::string preset = "demo", integrator = "velocity_verlet";
+  std::string preset = "demo", integrator = "velocity_verlet", params_file;
   po::options_description desc("drum options");
   desc.add_options()
       ("preset", po::value(&preset)->default_value(preset), "scene: demo (about 1,700 particles) | paper (13,300)")
+      ("params", po::value(&params_file),
+       "a run's parameter file (<study output>/runs/<key>/params.txt): replay that run instead of a preset; "
+       "with --time = its duration the final state_hash equals its final checkpoint's")
       ("ratio", po::value(&ratio)->default_value(ratio), "density ratio rho_small / rho_large")
       ("time", po::value(&duration)->default_value(duration), "simulated time after rotation starts [s]")
-      ("sample", po::value(&sample)->default_value(sample), "observable sampling interval [s]")
+      ("sample", po::value(&sample)->default_value(sample),
+       "observable sampling interval [s] (with --params: the run's own unless given)")
       ("steps-per-contact", po::value(&spc)->default_value(spc), "dt = t_c,min / this")
       ("stiffness-scale", po::value(&stiffness)->default_value(stiffness), "multiplies K_n")
       ("integrator", po::value(&integrator)->default_value(integrator), "velocity_verlet | predictor_verlet")
       ("seed", po::value(&seed)->default_value(seed), "placement seed")
-      ("threads", po::value(&threads)->default_value(threads), "OpenMP threads (0 = default)");
+      ("threads", po::value(&threads)->default_value(threads), "OpenMP threads (0 = default; results never depend on it)");
   po::variables_map vm;
   if (!parse_options("drum", args, desc, vm)) return 0;
-  if (!(ratio > 0) || !std::isfinite(ratio)) throw UsageError("--ratio = " + std::to_string(ratio) + ": must be > 0");
-  if (!(duration > 0)) throw UsageError("--time = " + std::to_string(duration) + ": must be > 0 [s]");
-  if (!(sample > 0)) throw UsageError("--sample = " + std::to_string(sample) + ": must be > 0 [s]");
+  if (!(duration > 0) || !std::isfinite(duration))
+    throw UsageError("--time = " + std::to_string(duration) + ": must be > 0 [s]");
+  if (!(sample > 0) || !std::isfinite(sample)) throw UsageError("--sample = " + std::to_string(sample) + ": must be > 0 [s]");
 
-  SimulationParams p = preset_params(preset, ratio);
-  p.numerics.steps_per_contact = spc;
-  p.numerics.stiffness_scale = stiffness;
-  p.numerics.integrator = integrator_from_name(integrator);
+  SimulationParams p;
+  if (!params_file.empty()) {
+    for (const char* scene_option : {"preset", "ratio", "steps-per-contact", "stiffness-scale", "integrator", "seed"})
+      if (!vm[scene_option].defaulted())
+        throw UsageError(std::string("--") + scene_option + " with --params: the parameter file sets the whole run");
+    p = read_params_file(params_file);  // names the file and the problem
+    if (!vm["sample"].defaulted()) p.observe.sample_interval = sample;
+  } else {
+    if (!(ratio > 0) || !std::isfinite(ratio)) throw UsageError("--ratio = " + std::to_string(ratio) + ": must be > 0");
+    p = preset_params(preset, ratio);
+    p.numerics.steps_per_contact = spc;
+    p.numerics.stiffness_scale = stiffness;
+    p.numerics.integrator = integrator_from_name(integrator);
+    p.scene.seed = seed;
+    p.observe.sample_interval = sample;
+  }
   p.numerics.threads = threads;
-  p.scene.seed = seed;
-  p.observe.sample_interval = sample;
+  validate(p);
 
   const auto wall0 = std::chrono::steady_clock::now();
   const auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
-  std::printf("segwave drum: preset %s, density ratio %g, %s, %d threads\n", preset.c_str(), ratio,
-              integrator.c_str(), threads > 0 ? threads : omp_get_max_threads());
+  std::printf("segwave drum: %s, %s, %d threads\n",
+              params_file.empty() ? ("preset " + preset + ", density ratio " + text17(ratio)).c_str()
+                                  : ("parameters of " + params_file + " (run key " + params_hash(p) + ")").c_str(),
+              integrator_name(p.numerics.integrator), threads > 0 ? threads : omp_get_max_threads());
   Simulation sim(place_particles(p));
   for (const auto& w : sim.warnings()) std::printf("%s\n", w.c_str());
   const DerivedConstants& c = sim.constants();
-  std::printf("%zu particles, dt = %.4g s (t_c,min / %g), skin %.3g m\n", sim.state().size(), c.dt, spc, c.skin);
+  std::printf("%zu particles, dt = %.4g s (t_c,min / %g), skin %.3g m\n", sim.state().size(), c.dt,
+              p.numerics.steps_per_contact, c.skin);
   std::fflush(stdout);
   const SettleReport rep = settle(sim);
   std::printf("settled in %.3f s simulated (%lld steps, %.1f s wall): rms speed %.3g m/s < %.3g m/s\n", rep.time,
               static_cast<long long>(rep.steps), wall(), rep.rms_speed, rep.speed_threshold);
   std::printf("%8s %11s %9s %8s %7s %7s %9s %9s %8s %8s\n", "t [s]", "KE/part [J]", "overlap/d", "contacts",
               "angle", "q_mean", "front [m]", "p-steps/s", "wall", "ETA");
-  const int64_t total_steps = static_cast<int64_t>(std::llround(duration / c.dt));
-  const int64_t sample_steps = std::max<int64_t>(1, std::llround(sample / c.dt));
+  // The study worker's loop (run_loop.h): the same samples of the same run as `study run`.
+  const int64_t total_steps = std::llround(duration / c.dt);
   const double n = static_cast<double>(sim.state().size());
   const double wall_start = wall();
-  while (sim.state().step < total_steps) {
-    int64_t todo = std::min(sample_steps, total_steps - sim.state().step);
-    if (total_steps - sim.state().step - todo < sample_steps / 2) todo = total_steps - sim.state().step;
-    sim.run(todo);
+  const auto print_sample = [&] {
     const SimulationState& s = sim.state();
     const double elapsed = wall() - wall_start;
-    const double rate = static_cast<double>(s.step) / elapsed;
-    record_sample(sim);
+    const double rate = elapsed > 0 ? static_cast<double>(s.step) / elapsed : 0.0;
     const ObservationLog& log = s.observations;
     const std::size_t k = log.samples() - 1;
     std::printf("%8.3f %11.4g %9.3g %8.3f %7.2f %7.3f %9.4f %9.3g %8s %8s\n", s.time, log[obs("kinetic_energy")][k],
                 log[obs("max_overlap")][k], log[obs("contacts_per_particle")][k], log[obs("angle_of_repose")][k],
                 log[obs("q_mean")][k], log[obs("front")][k], rate * n, format_duration(elapsed).c_str(),
-                format_duration(static_cast<double>(total_steps - s.step) / rate).c_str());
+                rate > 0 ? format_duration(static_cast<double>(total_steps - s.step) / rate).c_str() : "?");
     std::fflush(stdout);
-  }
+  };
+  record_sample(sim);  // t = 0, as the worker
+  print_sample();
+  RunLoopHooks hooks;
+  hooks.after = [&](bool sampled) {
+    if (sampled) print_sample();
+  };
+  run_sampled(sim, total_steps, p.observe.sample_interval, kDrumMaxChunk, hooks);
   // The final segregation profile q(z), as one row of the paper's Fig. 3.
   const ObservationLog& log = sim.state().observations;
   const std::size_t last = log.samples() - 1;
   std::printf("\nq(t = %.3f s, z):\n%10s %8s\n", log.time[last], "z [mm]", "q");
   for (std::size_t k = 0; k < log.slices(); ++k)
     std::printf("%10.1f %8.3f\n", 1e3 * log.slice_z[k], log[obs("q")][last * log.slices() + k]);
+  std::printf("\nstep %lld, state_hash %s\n", static_cast<long long>(sim.state().step),
+              hex64(state_hash(sim.state())).c_str());
   return 0;
 }
 

@@ -20,6 +20,7 @@
 #include "observations.h"
 #include "progress.h"
 #include "run_dir.h"
+#include "run_loop.h"
 #include "scene.h"
 #include "simulation.h"
 #include "snapshot.h"
@@ -279,7 +280,6 @@ int run_worker(const JobSpec& job) {
   // than a multiple of the interval.
   const int64_t near_end = std::max<int64_t>(2, ckpt_steps / 100);
   const double sample_interval = params.observe.sample_interval;
-  const auto sample_step = [&](std::size_t j) { return std::llround(static_cast<double>(j) * sample_interval / dt); };
   const double n = static_cast<double>(sim->state().size());
 
   const int64_t start_step = sim->state().step;
@@ -313,23 +313,15 @@ int run_worker(const JobSpec& job) {
     log.line("already done at step " + std::to_string(sim->state().step));
     return 0;
   }
-  while (sim->state().step < total_steps) {
-    if (g_signal != 0) {
-      const int sig = g_signal;
-      checkpoint((std::string("interrupted: ") + signal_label(sig)).c_str());
-      progress(Phase::interrupted);
-      return 128 + sig;
-    }
-    // Up to the next step something is due at, in one call (faster with several threads),
-    // but at most kMaxChunk steps, so that signals and wall-clock intervals are seen soon.
-    int64_t until = std::min(total_steps, sim->state().step + kMaxChunk);
-    const int64_t next_sample = static_cast<int64_t>(sample_step(sim->state().observations.samples()));
-    if (next_sample > sim->state().step) until = std::min(until, next_sample);
-    until = std::min(until, snapshots->next_after(sim->state().step));
-    if (ckpt_steps > 0) until = std::min(until, (sim->state().step / ckpt_steps + 1) * ckpt_steps);
-    sim->run(until - sim->state().step);
+  RunLoopHooks hooks;
+  hooks.next_event = [&](int64_t step) {
+    int64_t next = snapshots->next_after(step);
+    if (ckpt_steps > 0) next = std::min(next, (step / ckpt_steps + 1) * ckpt_steps);
+    return next;
+  };
+  hooks.stop = [] { return g_signal != 0; };
+  hooks.after = [&](bool) {
     const SimulationState& s = sim->state();
-    if (s.step == sample_step(s.observations.samples())) record_sample(*sim);
     if (snapshots->due(s.step)) snapshot();
     const bool on_interval = ckpt_steps > 0 && s.step % ckpt_steps == 0;
     const bool on_wall = o.checkpoint_wall > 0 && wall() - last_ckpt_wall >= o.checkpoint_wall;
@@ -338,6 +330,14 @@ int run_worker(const JobSpec& job) {
       progress(Phase::running);
       last_progress_wall = wall();
     }
+  };
+  // Up to the next step something is due at, in one call (faster with several threads), but at
+  // most kMaxChunk steps, so that signals and wall-clock intervals are seen soon.
+  if (!run_sampled(*sim, total_steps, sample_interval, kMaxChunk, hooks)) {
+    const int sig = g_signal;
+    checkpoint((std::string("interrupted: ") + signal_label(sig)).c_str());
+    progress(Phase::interrupted);
+    return 128 + sig;
   }
   checkpoint("final");
   progress(Phase::done);

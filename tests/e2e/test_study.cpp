@@ -17,6 +17,7 @@
 #include <sqlite3.h>
 
 #include "checkpoint.h"
+#include "run_dir.h"
 #include "process.h"
 #include "shared_fs.h"
 #include "study_helpers.h"
@@ -380,4 +381,36 @@ TEST(Study, AWorkerKilledBehindTheManagersBackIsResumed) {
   EXPECT_EQ(e2e::wait_exit(c), 0) << slurp(d / "study.out");
   EXPECT_NE(slurp(d / "study.out").find("died (signal 9); resuming it"), std::string::npos) << slurp(d / "study.out");
   EXPECT_EQ(all_queries(d), r.queries);
+}
+
+// Issue 10: `study drum` steps with the worker's loop (study/run_loop.h), so a study's run
+// replayed by `study drum --params` records the same samples and ends in the same bits.
+TEST(StudyDrum, ReplaysAStudyRunToTheSameStateHash) {
+  const Reference& r = reference();
+  std::vector<fs::path> runs;
+  for (const auto& e : fs::directory_iterator(r.dir / "tiny-results" / "runs")) runs.push_back(e.path());
+  std::sort(runs.begin(), runs.end());
+  ASSERT_FALSE(runs.empty());
+  const fs::path run = runs.back();
+  const SimulationParams params = read_params_file(run / "params.txt");
+  const SimulationState final_state = read_checkpoint(CheckpointStore(run).list().back(), params_hash(params));
+  const fs::path d = study_dir("drum-replay");
+  for (const char* threads : {"1", "2"}) {
+    SCOPED_TRACE(std::string("threads ") + threads);
+    ASSERT_EQ(study(d, {"drum", "--params", (run / "params.txt").string(), "--time", "0.05", "--threads", threads}), 0)
+        << slurp(d / "study.out");
+    const std::string out = slurp(d / "study.out");
+    EXPECT_NE(out.find("step " + std::to_string(final_state.step) + ", state_hash " + hex64(state_hash(final_state))),
+              std::string::npos)
+        << "expected the run's final checkpoint, step " << final_state.step << ", state_hash "
+        << hex64(state_hash(final_state)) << "; got\n" << out;
+    // One row per sample, t = 0 included, as many as the run recorded (every time here is < 0.1 s).
+    EXPECT_EQ(e2e::count_of(out, "\n   0.0"), static_cast<int>(final_state.observations.samples())) << out;
+  }
+  // The parameter file sets the whole run: a scene option beside it is a usage error.
+  EXPECT_EQ(study(d, {"drum", "--params", (run / "params.txt").string(), "--ratio", "3"}, "bad.out"), 2);
+  EXPECT_NE(slurp(d / "bad.out").find("--ratio with --params"), std::string::npos) << slurp(d / "bad.out");
+  std::ofstream(d / "broken.txt") << "drum.radius = x\n";
+  EXPECT_EQ(study(d, {"drum", "--params", (d / "broken.txt").string()}, "broken.out"), 2);
+  EXPECT_NE(slurp(d / "broken.out").find((d / "broken.txt").string()), std::string::npos) << slurp(d / "broken.out");
 }
