@@ -33,7 +33,8 @@ def pareto(points):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("databases", nargs="+", help="results.sqlite of the studies to chart")
-    ap.add_argument("--reference", required=True, help="results.sqlite whose one setting is the reference")
+    ap.add_argument("--reference", required=True, action="append",
+                    help="results.sqlite whose one setting is the reference; repeat it for replicas split over studies")
     ap.add_argument("--out", default="speed_accuracy.png", help="PNG to write (default speed_accuracy.png)")
     ap.add_argument("--metric", action="append", default=[], help="only these metrics (repeatable); default all")
     ap.add_argument("--all", action="store_true", help="also the numerics' diagnostics (max_overlap, contacts)")

@@ -142,6 +142,12 @@ def load_runs(path, include_all):
     return runs
 
 
+def replica_of(run):
+    """What tells a setting's replicas apart: the placement seed (two studies of one setting may
+    both number their replicas from 0)."""
+    return run["params"].get("scene.seed", str(run["replica"]))
+
+
 def setting_id(setting):
     return tuple(sorted(setting.items()))
 
@@ -335,22 +341,34 @@ def step_factor(setting, step_costs):
 
 
 def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="steps", step_costs=None):
+    """reference_path: one results.sqlite or a list of them, together holding one setting (the
+    reference, its replicas split over several studies)."""
     if cost_basis not in ("steps", "wall"):
         fail(f"--cost {cost_basis!r}: expected steps or wall")
     step_costs = step_costs or {}
-    ref_runs = load_runs(reference_path, include_all)
-    if not ref_runs:
-        fail(f"no finished runs in the reference database {reference_path}")
+    reference_paths = [reference_path] if isinstance(reference_path, str) else list(reference_path)
+    ref_runs = []
+    for path in reference_paths:
+        runs = load_runs(path, include_all)
+        if not runs:
+            fail(f"no finished runs in the reference database {path}")
+        ref_runs += runs
     ref_ids = {setting_id(r["setting"]) for r in ref_runs}
     if len(ref_ids) != 1:
-        fail(f"the reference database {reference_path} holds {len(ref_ids)} settings; expected one (its replicas "
-             "and density ratios)")
+        fail(f"the reference database{'s' if len(reference_paths) > 1 else ''} {', '.join(reference_paths)} hold"
+             f"{'' if len(reference_paths) > 1 else 's'} {len(ref_ids)} settings; expected one (its replicas and "
+             "density ratios)")
     reference = ref_runs[0]["setting"]
     by_setting = {}
     seen_keys = set()
-    for path in [reference_path] + [p for p in paths if p != reference_path]:
-        runs = ref_runs if path == reference_path else load_runs(path, include_all)
-        for r in runs:
+    ref_keys = set()
+    for r in ref_runs:
+        if r["key"] not in ref_keys:
+            ref_keys.add(r["key"])
+            seen_keys.add(r["key"])
+            by_setting.setdefault(setting_id(r["setting"]), []).append(r)
+    for path in [p for p in paths if p not in reference_paths]:
+        for r in load_runs(path, include_all):
             if r["key"] in seen_keys:
                 continue  # the same run in two databases (a shared grid point)
             seen_keys.add(r["key"])
@@ -370,7 +388,7 @@ def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="st
         return out
 
     def cost(runs):
-        reps = max(1, len({r["replica"] for r in runs}))
+        reps = max(1, len({replica_of(r) for r in runs}))
         walls = [r["wall"] for r in runs]
         wall = sum(walls) / reps if walls and all(w is not None and w > 0 for w in walls) else float("nan")
         return wall, sum(r["steps"] for r in runs) / reps
@@ -415,7 +433,7 @@ def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="st
         work = steps * step_factor(setting, step_costs)
         settings.append({
             "label": label_of(setting, reference), "reference": sid == ref_id,
-            "replicas": len({r["replica"] for r in runs}), "ratios": sorted({r["ratio"] for r in runs}),
+            "replicas": len({replica_of(r) for r in runs}), "ratios": sorted({r["ratio"] for r in runs}),
             "cost": (wall / ref_wall) if use_wall else (work / ref_work if ref_work else float("nan")),
             "cost_basis": "wall seconds" if use_wall else ("steps x step cost" if step_costs else "steps"),
             "wall_seconds": wall, "steps": steps,
@@ -432,7 +450,7 @@ def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="st
             "restitution_error": e_err, "contact_time_error": t_err, "restitution_error_mean": e_mean_err,
             "metrics": rows})
     settings.sort(key=lambda s: (not s["reference"], s["cost"], s["label"]))
-    return {"reference": reference_path, "ratios": ratios, "settings": settings}
+    return {"reference": ", ".join(reference_paths), "ratios": ratios, "settings": settings}
 
 
 def fmt(x, spec=".3g"):
@@ -442,7 +460,8 @@ def fmt(x, spec=".3g"):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("databases", nargs="+", help="results.sqlite of the studies to compare")
-    ap.add_argument("--reference", required=True, help="results.sqlite whose one setting is the reference")
+    ap.add_argument("--reference", required=True, action="append",
+                    help="results.sqlite whose one setting is the reference; repeat it for replicas split over studies")
     ap.add_argument("--format", default="table", choices=["table", "csv", "json"])
     ap.add_argument("--long", action="store_true", help="one row per setting, metric and ratio (csv, table)")
     ap.add_argument("--all", action="store_true", help="also the numerics' diagnostics (max_overlap, contacts)")

@@ -60,6 +60,12 @@ run 0 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$steps" --out 
 check_png plot_speed_accuracy "$work/chart.png"
 run 0 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$steps" --metric angle_of_repose@late --out "$work/one.png"
 run 1 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$steps" --metric no_such_metric --out "$work/x.png"
+# A reference split over two studies (3 + 3 replicas of one setting, other seeds): one reference of 6.
+run 0 "$py" "$scripts/speed_accuracy.py" --reference "$ref" --reference "$work/reference-more.sqlite" "$steps" \
+    --format csv --out "$work/six.csv"
+expect "two reference databases: one reference of 6 replicas, cost 1" '^reference,1,steps,6,0,True' "$work/six.csv"
+expect "and the settings graded against it" '^numerics.steps_per_contact=10,0.1,steps,3,' "$work/six.csv"
+run 1 "$py" "$scripts/speed_accuracy.py" --reference "$ref" --reference "$steps" "$steps"   # two settings: not one reference
 run 1 "$py" "$scripts/speed_accuracy.py" --reference "$work/missing.sqlite" "$steps"
 run 1 "$py" "$scripts/speed_accuracy.py" --reference "$steps" "$ref"   # three settings: not a reference
 run 1 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$ref" --out "$work/x.png"  # nothing to chart

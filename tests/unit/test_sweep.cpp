@@ -688,6 +688,8 @@ TEST_F(SweepFile, AccuracyChartFilesVaryOneKnobEachAroundTheReference) {
       {"wall-friction.toml", {"numerics.steps_per_contact", "numerics.integrator", "contact.wall_friction"}},
       {"rotation.toml", {"numerics.steps_per_contact", "numerics.integrator", "contact.rotation"}},
       {"clip-attraction.toml", {"numerics.steps_per_contact", "numerics.integrator", "contact.clip_attraction"}},
+      // More replicas of the reference itself: other placement seeds, nothing else.
+      {"reference-replicas.toml", {"scene.seed"}},
   };
   std::set<std::string> keys;
   for (const RunSpec& r : reference.runs) keys.insert(r.key);
