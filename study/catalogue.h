@@ -1,6 +1,6 @@
 // The study's side of the results database: run directories <output>/runs/<key>/ in, rows of
-// <output>/results.sqlite out. Only the manager (and `study reindex`) writes; status and
-// queries read.
+// <output>/results.sqlite out. The manager, `study reindex`, `study import` and `study status`
+// (when it can take the study lock, i.e. no manager runs) write; queries read.
 #pragma once
 
 #include <cstdint>

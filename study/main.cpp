@@ -28,7 +28,7 @@ const char* kUsage =
     "           command resumes it\n"
     "  plan     what a sweep costs: per run dt, steps, particle-steps, estimated wall time; core-hours\n"
     "  status   runs of a sweep: done / running / pending / failed, progress, q_inf\n"
-    "  query    fig2 | front | profile | samples SWEEP [--ratio R] [--format table|csv|json]\n"
+    "  query    fig2 | status | front | profile | samples SWEEP [--ratio R] [--format table|csv|json]\n"
     "  reindex  rebuild the sweep's results database from its run directories\n"
     "  observe  every observable of one snapshot, checkpoint or LAMMPS data/dump file (FILE [--format\n"
     "           table|csv|json]; --list for the registry)\n"

@@ -1,7 +1,8 @@
 // A run directory, <output>/runs/<run key>/: the truth about one run. The manager writes
 // params.txt (once); the worker writes checkpoints, progress.txt (progress.h), run.log and, when
 // it fails with an error, failed.txt; the executor appends the worker's own output to
-// worker.log and writes failed.txt for a worker that died without one.
+// worker.log. For a worker that died without writing failed.txt, the manager writes it (local
+// executor) or the Slurm task script does (slurm executor).
 #pragma once
 
 #include <filesystem>
