@@ -169,7 +169,10 @@ def short(label, width=28):
 
 
 def label_of(setting, reference):
-    diff = [f"{k}={short_value(v)}" for k, v in sorted(setting.items()) if reference.get(k) != v]
+    """Where the setting differs from the reference, and always its integrator (the reference
+    may use another one than the settings it grades)."""
+    diff = [f"{k}={short_value(v)}" for k, v in sorted(setting.items())
+            if reference.get(k) != v or (k == "numerics.integrator" and setting != reference)]
     return ", ".join(diff) if diff else "reference"
 
 
