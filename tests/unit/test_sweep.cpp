@@ -87,20 +87,32 @@ TEST_F(SweepFile, Fig2ExampleIsThePapersSceneOverEightRatios) {
   ASSERT_EQ(s.runs.size(), ratios.size());
   for (std::size_t i = 0; i < ratios.size(); ++i) {
     EXPECT_EQ(s.runs[i].density_ratio, ratios[i]);
-    EXPECT_EQ(s.runs[i].key, params_hash(paper(ratios[i]))) << "every value written is the paper's default";
+    // Every value written is the paper's (the preset's), but the steps per contact: the
+    // speed-accuracy chart's choice, 10 (docs/speed-accuracy.md), where the engine's default is 20.
+    SimulationParams expected = paper(ratios[i]);
+    expected.numerics.steps_per_contact = 10;
+    EXPECT_EQ(s.runs[i].key, params_hash(expected));
   }
   EXPECT_EQ(s.run.duration, 60.0);
   EXPECT_EQ(s.run.plateau_start, 40.0);
   EXPECT_EQ(s.run.plateau_end, 60.0);
 }
 
-TEST_F(SweepFile, QuickExampleHoldsRatiosHalfAndTwoInASmallDrum) {
+TEST_F(SweepFile, QuickExampleDrawsACurveAcrossBothRegionsInASmallDrumAtTheChosenSetting) {
   const Sweep s = load_sweep(kRepo / "examples" / "quick.toml");
   std::set<double> ratios;
   for (const RunSpec& r : s.runs) ratios.insert(r.density_ratio);
+  // At least 4 ratios spanning region B (below 0.8), the boundary and region A (issue 11).
+  EXPECT_GE(ratios.size(), 4u);
   EXPECT_TRUE(ratios.count(0.5) && ratios.count(2.0));
-  EXPECT_LE(s.runs.size(), 3u);
+  EXPECT_LT(*ratios.begin(), 0.8);
+  EXPECT_GT(*ratios.rbegin(), 1.0);
+  EXPECT_EQ(s.runs.size(), ratios.size()) << "one replica each: the 10-minute budget";
   for (const RunSpec& r : s.runs) {
+    // The chart's setting, the paper's stiffness (docs/speed-accuracy.md).
+    EXPECT_EQ(r.params.numerics.stiffness_scale, 1.0);
+    EXPECT_EQ(r.params.numerics.steps_per_contact, 10.0);
+    EXPECT_EQ(r.params.numerics.integrator, Integrator::velocity_verlet);
     EXPECT_GE(r.params.drum.radius, 0.012);
     EXPECT_LE(r.params.drum.radius, 0.015);
     EXPECT_EQ(r.params.scene.species[kLarge].diameter, 0.003);
