@@ -709,6 +709,21 @@ TEST_F(SweepFile, AccuracyChartFilesVaryOneKnobEachAroundTheReference) {
   for (const auto& entry : fs::directory_iterator(dir)) {
     if (entry.path().extension() != ".toml" || entry.path().filename() == "reference.toml") continue;
     SCOPED_TRACE(entry.path().filename().string());
+    if (entry.path().filename() == "paper-scene.toml") {
+      // The confirmation on the paper's scene: its own reference (N = 20) beside the chosen
+      // N = 10, every other parameter the paper's (the fig2 example's).
+      const Sweep s = load_sweep(entry.path());
+      ASSERT_EQ(s.runs.size(), 8u);  // 2 ratios x 2 N x 2 replicas
+      for (const RunSpec& r : s.runs) {
+        SimulationParams expected = paper(r.density_ratio);
+        expected.scene.seed = r.params.scene.seed;
+        expected.numerics.steps_per_contact = r.params.numerics.steps_per_contact;
+        expected.observe.sample_interval = r.params.observe.sample_interval;
+        EXPECT_EQ(canonical_text(r.params), canonical_text(expected));
+        EXPECT_TRUE(r.params.numerics.steps_per_contact == 10 || r.params.numerics.steps_per_contact == 20);
+      }
+      continue;
+    }
     ++files;
     ASSERT_TRUE(knobs.count(entry.path().filename().string())) << "a chart file without its knobs listed here";
     const std::set<std::string>& allowed = knobs.at(entry.path().filename().string());
