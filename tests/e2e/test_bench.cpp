@@ -274,3 +274,89 @@ TEST(Bench, CostGrowthScriptTabulatesSpeedAndMemoryPerSize) {
   EXPECT_NE(slurp(dir / "bad.out").find("no \"rows\""), std::string::npos) << slurp(dir / "bad.out");
   EXPECT_FALSE(fs::exists(dir / "x.png"));
 }
+
+// bench/compare-builds times two builds side by side (ABBA rounds of `study bench --alternate 1,2
+// --per-cpu`) and checks that every run of both ended in the same state_hash: here the same
+// binary twice (exit 0), a wrapper that changes the hash (exit 1), one that reports a thousandth
+// of the speed (exit 4), and usage errors (exit 2) that name the option and the value.
+TEST(Bench, CompareBuildsScriptTimesTwoBuildsAndCatchesChangedBits) {
+  const fs::path dir = bench_dir("compare-builds");
+  const std::string data = write_lattice(dir).string();
+  const std::string script = std::string(SEGWAVE_SOURCE_DIR) + "/bench/compare-builds";
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  ASSERT_EQ(sched_getaffinity(0, sizeof set, &set), 0);
+  const int round_steps = 100 * (CPU_COUNT(&set) + 1);  // --block 100: one block per CPU, one with 2 threads
+  const auto compare = [&](const std::string& base, const std::string& next, const std::vector<std::string>& more,
+                           const std::string& name, std::string& out) {
+    std::vector<std::string> argv = {script, "--base", base, "--new", next, "--initial", data, "--dt", "2e-6",
+                                     "--warmup", "20", "--steps", std::to_string(2 * round_steps), "--block", "100",
+                                     "--rounds", "2"};
+    argv.insert(argv.end(), more.begin(), more.end());
+    const fs::path log = dir / (name + ".out");
+    const int code = e2e::wait_exit(e2e::spawn(argv, log.string()));
+    out = slurp(log);
+    return code;
+  };
+
+  // The same build twice: the same bits. Its speeds on a bed this small, in blocks of a few
+  // milliseconds on a shared host, are noise (two-thread blocks have read 0.04x to 30x the other
+  // build's), so --tolerance 1 accepts any speed here; the verdicts' arithmetic is checked below.
+  const fs::path json = dir / "same.json";
+  std::string out;
+  ASSERT_EQ(compare(SEGWAVE_STUDY_BINARY, SEGWAVE_STUDY_BINARY, {"--tolerance", "1", "--json", json.string()}, "same",
+                    out),
+            0)
+      << out;
+  const std::string doc = slurp(json);
+  EXPECT_NE(doc.find("\"hash_ok\": true"), std::string::npos) << doc;
+  for (const char* t : {"1", "2"}) {
+    const std::regex row("\\{\\s*\"threads\": " + std::string(t) + ",\\s*\"median_ratio\": [0-9.e+-]+,\\s*\"min_ratio\"");
+    EXPECT_TRUE(std::regex_search(doc, row)) << "no ratios for " << t << " thread(s): " << doc;
+  }
+  EXPECT_TRUE(std::regex_search(doc, std::regex("\"build\": \"new\",\\s*\"round\": 1,"))) << doc;  // every run
+  EXPECT_NE(out.find("1 thread: within 100 %"), std::string::npos) << out;
+  EXPECT_NE(out.find("2 threads: within 100 %"), std::string::npos) << out;
+  EXPECT_NE(out.find("state_hash: OK"), std::string::npos) << out;
+  const std::string hash = field(doc, "state_hash");
+  ASSERT_EQ(hash.size(), 18u) << doc;  // "0123456789abcdef", quotes included
+  std::vector<std::string> tmp_files;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp") != std::string::npos) tmp_files.push_back(e.path().string());
+  EXPECT_TRUE(tmp_files.empty()) << "the JSON is written through a temporary file renamed into place";
+
+  // A build whose bits differ: both hashes printed, exit 1.
+  const fs::path changed = dir / "changed-bits";
+  std::ofstream(changed) << "#!/bin/bash\nset -o pipefail\n\"" << SEGWAVE_STUDY_BINARY
+                         << "\" \"$@\" | sed -e 's/\"state_hash\": \"[0-9a-f]*\"/\"state_hash\": \"00000000c0ffee00\"/'\n";
+  fs::permissions(changed, fs::perms::owner_all);
+  ASSERT_EQ(compare(SEGWAVE_STUDY_BINARY, changed.string(), {"--tolerance", "1"}, "changed", out), 1) << out;
+  EXPECT_NE(out.find("MISMATCH"), std::string::npos) << out;
+  EXPECT_NE(out.find(hash.substr(1, 16)), std::string::npos) << out;
+  EXPECT_NE(out.find("00000000c0ffee00"), std::string::npos) << out;
+
+  // A build a thousand times slower (same bits; far beyond the noise): both verdicts say so, exit 4.
+  const fs::path slow = dir / "slow";
+  std::ofstream(slow) << "#!/bin/bash\nset -o pipefail\n\"" << SEGWAVE_STUDY_BINARY
+                      << "\" \"$@\" | /usr/bin/python3 -c 'import json, sys\n"
+                         "d = json.loads(sys.stdin.read().strip().splitlines()[-1])\n"
+                         "for b in d[\"by_threads\"]: b[\"particle_steps_per_s\"] /= 1000\n"
+                         "print(json.dumps(d))'\n";
+  fs::permissions(slow, fs::perms::owner_all);
+  ASSERT_EQ(compare(SEGWAVE_STUDY_BINARY, slow.string(), {"--tolerance", "0.5"}, "slow", out), 4) << out;
+  EXPECT_NE(out.find("1 thread: slower by "), std::string::npos) << out;
+  EXPECT_NE(out.find("2 threads: slower by "), std::string::npos) << out;
+  EXPECT_NE(out.find("state_hash: OK"), std::string::npos) << out;
+
+  // Usage errors, before any run: steps that are not whole rounds, a missing binary.
+  EXPECT_EQ(compare(SEGWAVE_STUDY_BINARY, SEGWAVE_STUDY_BINARY, {"--steps", "7"}, "steps", out), 2) << out;
+  EXPECT_NE(out.find("--steps = 7"), std::string::npos) << out;
+  EXPECT_NE(out.find("a multiple of --block x (CPUs + 1) = 100 x " + std::to_string(CPU_COUNT(&set) + 1) + " = " +
+                     std::to_string(round_steps)),
+            std::string::npos)
+      << out;
+  const std::string missing = (dir / "no-such-study").string();
+  EXPECT_EQ(compare(missing, SEGWAVE_STUDY_BINARY, {}, "missing", out), 2) << out;
+  EXPECT_NE(out.find("--base = " + missing), std::string::npos) << out;
+  EXPECT_EQ(out.find("round 0"), std::string::npos) << "nothing runs after a usage error: " << out;
+}
