@@ -9,13 +9,15 @@
 //      sums (the partner's with the force reversed), contact after contact in the order given;
 //      for a partner that another thread owns, hands the values over instead.
 //
-// Every lane performs exactly the IEEE operations of the scalar contact law of
-// docs/physics.md, in the same order, with no fused multiply-add: the results are the same
+// Every lane performs exactly the IEEE operations of the scalar contact law (contact_law.h,
+// docs/physics.md), in the same order, with no fused multiply-add: the results are the same
 // bits for every kernel (SSE2, AVX2) and every thread count. The kernel is chosen once per
 // Simulation from the CPU; SEGWAVE_SIMD=sse2|avx2 forces one (tests compare them bit for bit).
 #pragma once
 
 #include <cstdint>
+
+#include "contact_law.h"
 
 namespace segwave::detail {
 
@@ -37,11 +39,7 @@ struct PairKernelArgs {
   double contact_distance_sq[3];  // (r_a + r_b)^2 per pair kind
   double contact_distance[3];     // r_a + r_b
   double inv_min_radius[3];       // 1 / min(r_a, r_b)
-  double gamma_n[3];
-  double gamma_s[3];
-  double k_n = 0;
-  double mu = 0;
-  bool clip = false;
+  PairLaw law;                    // the contact law and its coefficients per pair kind
 };
 
 struct ForeignContacts {

@@ -48,8 +48,9 @@ int64_t find_touching_impl(const PairKernelArgs& a, int64_t slot_begin, int64_t 
   return n;
 }
 
-// The contact law of docs/physics.md for W contacts; lanes past the end repeat the last
-// contact (the same values again) and are neither stored nor summed.
+// The contacts of W touching slots: their geometry and relative velocity here, their force from
+// the pair law (contact_law.h, PairLaw::force on the pack's lanes); lanes past the end repeat
+// the last contact (the same values again) and are neither stored nor summed.
 template <class P>
 double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n, int32_t partner_end,
                      ForeignContacts* foreign) {
@@ -61,8 +62,6 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
   const double* VJ = a.vj;
   const double* WJ = a.wj;
   const P one = P::set1(1.0);
-  const P k_n = P::set1(a.k_n);
-  const P mu = P::set1(a.mu);
   P max_ratio = P::set1(0.0);
   for (int64_t k = 0; k < n; k += W) {
     int slot[W], i[W], j[W], kind[W];
@@ -95,20 +94,11 @@ double contacts_impl(const PairKernelArgs& a, const int32_t* touching, int64_t n
     const P u1 = (at(V, i, 1) - at(VJ, j, 1)) - (a2 * n0 - a0 * n2);
     const P u2 = (at(V, i, 2) - at(VJ, j, 2)) - (a0 * n1 - a1 * n0);
     const P vn = (u0 * n0 + u1 * n1) + u2 * n2;
-    const P gamma_n = P::make([&](int l) { return a.gamma_n[kind[l]]; });
-    const P fsd = k_n * overlap - gamma_n * vn;
-    // f_n = (clip && fsd < 0) ? +0 : fsd (-0 stays -0).
-    const P f_n = a.clip ? P::and_not(P::lt(fsd, P::set1(0.0)), fsd) : fsd;
-    // Viscous tangential force on the slip, capped by Coulomb (scale exactly 1 when below).
-    const P g_s = P::make([&](int l) { return a.gamma_s[kind[l]]; });
-    const P t0 = P::neg(g_s * (u0 - vn * n0));
-    const P t1 = P::neg(g_s * (u1 - vn * n1));
-    const P t2 = P::neg(g_s * (u2 - vn * n2));
-    const P cap = mu * P::abs(f_n);
-    const P t_sq = (t0 * t0 + t1 * t1) + t2 * t2;
-    const P sliding_scale = cap / P::sqrt(t_sq);  // inf or NaN when t_sq = 0: not selected
-    const P scale = P::select(P::gt(t_sq, cap * cap), sliding_scale, one);
-    const P ft0 = t0 * scale, ft1 = t1 * scale, ft2 = t2 * scale;
+    const auto per_kind = [&](const double* table) { return P::make([&](int l) { return table[kind[l]]; }); };
+    const P u[3] = {u0, u1, u2}, nrm[3] = {n0, n1, n2};
+    P f_n, f_t[3];
+    a.law.force<P>(per_kind, overlap, u, vn, nrm, f_n, f_t);
+    const P ft0 = f_t[0], ft1 = f_t[1], ft2 = f_t[2];
     const P f0 = f_n * n0 + ft0, f1 = f_n * n1 + ft1, f2 = f_n * n2 + ft2;
     const P c0 = n1 * ft2 - n2 * ft1, c1 = n2 * ft0 - n0 * ft2, c2 = n0 * ft1 - n1 * ft0;  // n x F_t
     max_ratio = P::max(max_ratio, overlap * P::make([&](int l) { return a.inv_min_radius[kind[l]]; }));

@@ -181,18 +181,22 @@ std::string params_hash(const SimulationParams& p) {
 }
 
 const char* integrator_name(Integrator integrator) {
-  switch (integrator) {
-    case Integrator::velocity_verlet: return "velocity_verlet";
-    case Integrator::predictor_verlet: return "predictor_verlet";
-  }
-  return "?";
+  const char* name = "?";
+  for_each_integrator([&](auto policy) {
+    if (policy.id == integrator) name = policy.name;
+  });
+  return name;
 }
 
-std::string integrator_names() { return "\"velocity_verlet\", \"predictor_verlet\""; }
+std::string integrator_names() {
+  std::string names;
+  for_each_integrator([&](auto policy) { names += (names.empty() ? "\"" : ", \"") + std::string(policy.name) + "\""; });
+  return names;
+}
 
 Integrator integrator_from_name(const std::string& name) {
-  if (name == "velocity_verlet") return Integrator::velocity_verlet;
-  if (name == "predictor_verlet") return Integrator::predictor_verlet;
+  for (Integrator id : all_integrators())
+    if (name == integrator_name(id)) return id;
   const std::string head = "numerics.integrator = \"" + name + "\": ";
   if (name == "symplectic_euler")
     throw std::invalid_argument(head +

@@ -8,6 +8,8 @@
 #include <string>
 #include <variant>
 
+#include "integrators.h"
+
 namespace segwave {
 
 // Species index: 0 = small particles (z < 0 initially), 1 = large particles (z > 0).
@@ -54,13 +56,6 @@ struct ContactParams {
   // Particles rotate (seed). false: no torques, the angular velocities stay zero, and the
   // tangential (rolling) mass of a contact is m_eff instead of 2/7 m_eff.
   bool rotation = true;
-};
-
-// docs/physics.md, "Time integration". Symplectic Euler was retired: as written it produced
-// velocity Verlet's trajectory (the leapfrog identity); integrator_from_name says so.
-enum class Integrator : int {
-  velocity_verlet = 0,   // kick-drift-kick; velocity-dependent forces at the half-step velocity
-  predictor_verlet = 1,  // the same positions; dissipative forces at v* = v_n + dt a_n (2nd order)
 };
 
 struct NumericsParams {

@@ -114,7 +114,7 @@ DerivedConstants derive_constants(const SimulationParams& p, const bool present[
   c.mu_pp = p.contact.mu_pp;
   c.mu_pw = p.contact.mu_pw;
   c.tangential_mass_factor = c.rotation ? 2.0 / 7.0 : 1.0;
-  c.damping_weight = c.integrator == Integrator::predictor_verlet ? 2.0 : 1.0;
+  c.damping_weight = damping_weight(c.integrator);
   c.k_n = p.contact.k_n * p.numerics.stiffness_scale;
   c.k_s = p.contact.k_s_ratio * c.k_n;
   double d_min = std::numeric_limits<double>::infinity();
@@ -166,9 +166,9 @@ std::vector<StabilityLimit> stability_limits(const DerivedConstants& c) {
   const double viscous_limit = 2.0 / kappa;
   const double f = c.tangential_mass_factor;
   const std::string mass = c.rotation ? "(2/7) m" : "m";
-  const std::string kappa_text = kappa == 1.0 ? "" : std::to_string(static_cast<int>(kappa)) + " ";
-  StabilityLimit normal{"normal contact (omega0 dt < 2 (sqrt(1 + " + (kappa == 1.0 ? std::string("") : "4 ") +
-                            "zeta^2) - " + kappa_text + "zeta))",
+  const auto factor = [](double x) { return x == 1.0 ? std::string() : fmt(x) + " "; };  // "" for 1
+  StabilityLimit normal{"normal contact (omega0 dt < 2 (sqrt(1 + " + factor(kappa * kappa) + "zeta^2) - " +
+                            factor(kappa) + "zeta))",
                         "", 0, 1, 0};
   const double none = std::numeric_limits<double>::infinity();  // max_dt of a limit that does not apply
   StabilityLimit spring{"wall tangential spring (sqrt(k_s / (" + mass + ")) dt < 2)", "", 0, 2, none};
@@ -272,7 +272,7 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
   if (c_.wall_friction == WallFriction::viscous)
     for (auto& w : state_.wall_spring)
       for (Vec3& h : w) h.setZero();
-  if (c_.integrator == Integrator::predictor_verlet) {
+  if (keeps_half_step(c_.integrator)) {
     half_velocity_.assign(n, Vec3::Zero());
     half_omega_.assign(n, Vec3::Zero());
   }
@@ -464,13 +464,14 @@ void Simulation::reset_clock() {
 // update, on plain doubles with the constants in locals, so that nothing round-trips through
 // a stack copy of a vector (a partial store followed by a wide load stalls the pipeline).
 // The operations and their order are those of the vector formulas in the comments.
-// run<kPredictor, kViscousWall>: kPredictor, predictor Verlet's step (the velocity arrays hold
-// v*, the half-step velocities are in u, wu); kViscousWall, the viscous wall law instead of the
-// spring. Compile-time, so that velocity Verlet with the spring runs the code it always ran.
+// run<Integ, kViscousWall>: Integ, the integrator's policy (integrators.h; with
+// half_step_arrays the velocity arrays hold what the forces see and the half-step velocities are
+// in u, wu); kViscousWall, the viscous wall law instead of the spring. Compile-time, so that
+// velocity Verlet with the spring runs the code it always ran.
 struct ParticlePass {
   using Update = Simulation::Update;
   double *x, *v, *w, *force, *torque;
-  const double *u, *wu;  // predictor Verlet's half-step velocities (else unused)
+  const double *u, *wu;  // the half-step velocities of an integrator with half_step_arrays (else unused)
   const double* xref;
   double* spring[kNumWallSurfaces];
   const double* radius;
@@ -491,7 +492,7 @@ struct ParticlePass {
   // the wall surface. The normal dashpot (and the viscous wall law) see the velocities xv, wv
   // (v*, w* under predictor Verlet); the spring integrates the slip of the half-step velocities
   // xu, wu (the midpoint rule, as velocity Verlet does with xu = xv).
-  template <bool kPredictor, bool kViscousWall>
+  template <class Integ, bool kViscousWall>
   __attribute__((always_inline)) inline void wall(int surface, int i, double overlap, const double nrm[3],
                                                   const double p[3], const double xv[3], const double wv[3],
                                                   const double xu[3], const double wuv[3], double ri,
@@ -509,23 +510,15 @@ struct ParticlePass {
     double rel[3];
     relative(xv, wv, rel);
     const double normal_speed = (rel[0] * nrm[0] + rel[1] * nrm[1]) + rel[2] * nrm[2];
-    double f_n = k_n * overlap - gamma_n * normal_speed;
-    if (clip && f_n < 0.0) f_n = 0.0;
+    const double f_n = LinearSpringDashpot::normal_force(k_n, gamma_n, overlap, normal_speed, clip);
     double f_t[3];
-    const double cap = mu_pw * std::abs(f_n);
     if constexpr (kViscousWall) {
-      // The particle-particle law on the wall: F_t = -gamma_s v_t, capped at mu |F_n|.
-      for (int k = 0; k < 3; ++k) f_t[k] = -(gamma_s * (rel[k] - normal_speed * nrm[k]));
-      const double f_t_sq = (f_t[0] * f_t[0] + f_t[1] * f_t[1]) + f_t[2] * f_t[2];
-      if (f_t_sq > cap * cap) {
-        const double scale = cap / std::sqrt(f_t_sq);
-        for (int k = 0; k < 3; ++k) f_t[k] *= scale;
-      }
+      ViscousCoulomb::force(gamma_s, mu_pw, f_n, rel, normal_speed, nrm, f_t);  // the pairs' law on the wall
     } else {
       // Static-friction spring (seed eq. for F_s^pw).
       double* hist = spring[surface] + 3 * i;
       double slip[3];
-      if constexpr (kPredictor) {
+      if constexpr (Integ::half_step_arrays) {
         double rel_u[3];
         relative(xu, wuv, rel_u);
         const double speed_u = (rel_u[0] * nrm[0] + rel_u[1] * nrm[1]) + rel_u[2] * nrm[2];
@@ -533,29 +526,7 @@ struct ParticlePass {
       } else {
         for (int k = 0; k < 3; ++k) slip[k] = rel[k] - normal_speed * nrm[k];
       }
-      // Keep the history in the current tangent plane at its length, then integrate the slip.
-      double h[3] = {hist[0], hist[1], hist[2]};
-      const double h_n = (h[0] * nrm[0] + h[1] * nrm[1]) + h[2] * nrm[2];
-      if (h_n != 0.0) {
-        const double old_sq = (h[0] * h[0] + h[1] * h[1]) + h[2] * h[2];
-        for (int k = 0; k < 3; ++k) h[k] -= h_n * nrm[k];
-        const double new_sq = (h[0] * h[0] + h[1] * h[1]) + h[2] * h[2];
-        if (new_sq > 0.0) {
-          const double stretch = std::sqrt(old_sq / new_sq);
-          for (int k = 0; k < 3; ++k) h[k] *= stretch;
-        }
-      }
-      for (int k = 0; k < 3; ++k) h[k] += dt * slip[k];
-      for (int k = 0; k < 3; ++k) f_t[k] = -k_s * h[k];
-      const double f_t_sq = (f_t[0] * f_t[0] + f_t[1] * f_t[1]) + f_t[2] * f_t[2];
-      if (f_t_sq > cap * cap) {
-        const double scale = cap / std::sqrt(f_t_sq);
-        for (int k = 0; k < 3; ++k) {
-          f_t[k] *= scale;
-          h[k] *= scale;  // truncate the spring at the Coulomb limit: h = -f_t / k_s
-        }
-      }
-      for (int k = 0; k < 3; ++k) hist[k] = h[k];
+      SpringCoulomb::force(k_s, mu_pw, f_n, slip, nrm, dt, hist, f_t);
     }
     for (int k = 0; k < 3; ++k) f[k] += f_n * nrm[k] + f_t[k];
     cr[0] += nrm[1] * f_t[2] - nrm[2] * f_t[1];  // n x F_t
@@ -563,7 +534,7 @@ struct ParticlePass {
     cr[2] += nrm[0] * f_t[1] - nrm[1] * f_t[0];
   }
 
-  template <bool kPredictor, bool kViscousWall>
+  template <class Integ, bool kViscousWall>
   void run(int first, int last, Totals& tot) const {
     const double reach_of[kNumSpecies] = {R - c->radius[0], R - c->radius[1]};
     for (int i = first; i < last; ++i) {
@@ -576,8 +547,8 @@ struct ParticlePass {
       // velocities (velocity Verlet: the arrays themselves).
       double ui[3], wui[3];
       for (int k = 0; k < 3; ++k) {
-        ui[k] = kPredictor ? u[3 * i + k] : vi[k];
-        wui[k] = kPredictor ? wu[3 * i + k] : wi[k];
+        ui[k] = Integ::half_step_arrays ? u[3 * i + k] : vi[k];
+        wui[k] = Integ::half_step_arrays ? wu[3 * i + k] : wi[k];
       }
       const double ri = radius[i];
       const int si = species[i];
@@ -602,7 +573,7 @@ struct ParticlePass {
         const double nrm[3] = {-xi[0] / rp, -xi[1] / rp, 0.0};
         const double p[3] = {xi[0] * (R / rp), xi[1] * (R / rp), xi[2]};
         touch(kMantle);
-        wall<kPredictor, kViscousWall>(kMantle, i, ri - (R - rp), nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f,
+        wall<Integ, kViscousWall>(kMantle, i, ri - (R - rp), nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f,
                                        cr, tot);
       } else {
         no_wall(kMantle);
@@ -612,7 +583,7 @@ struct ParticlePass {
         const double nrm[3] = {0.0, 0.0, 1.0};
         const double p[3] = {xi[0], xi[1], -half_length};
         touch(kCapLow);
-        wall<kPredictor, kViscousWall>(kCapLow, i, low_overlap, nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f, cr,
+        wall<Integ, kViscousWall>(kCapLow, i, low_overlap, nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f, cr,
                                        tot);
       } else {
         no_wall(kCapLow);
@@ -622,7 +593,7 @@ struct ParticlePass {
         const double nrm[3] = {0.0, 0.0, -1.0};
         const double p[3] = {xi[0], xi[1], half_length};
         touch(kCapHigh);
-        wall<kPredictor, kViscousWall>(kCapHigh, i, high_overlap, nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f,
+        wall<Integ, kViscousWall>(kCapHigh, i, high_overlap, nrm, p, vi, wi, ui, wui, ri, gamma_n, gamma_s, f,
                                        cr, tot);
       } else {
         no_wall(kCapHigh);
@@ -634,9 +605,7 @@ struct ParticlePass {
         if (overlap > 0.0) {
           tot.max_ratio = std::max(tot.max_ratio, overlap / ri);
           const double normal_speed = side * vi[2];
-          double f_n = k_n * overlap - gamma_n * normal_speed;
-          if (clip && f_n < 0.0) f_n = 0.0;
-          f[2] += side * f_n;
+          f[2] += side * LinearSpringDashpot::normal_force(k_n, gamma_n, overlap, normal_speed, clip);
         }
       }
       f[1] -= c->mass[si] * g;
@@ -664,13 +633,12 @@ struct ParticlePass {
   // The instantiation for the constants' integrator and wall law (forces only: as velocity
   // Verlet, the arrays hold the velocities the forces are evaluated at).
   void run_for(int first, int last, Totals& tot) const {
-    const bool predictor = update != Update::none && c->integrator == Integrator::predictor_verlet;
+    const Integrator integrator = update == Update::none ? Integrator::velocity_verlet : c->integrator;
     const bool viscous = c->wall_friction == WallFriction::viscous;
-    if (predictor) {
-      viscous ? run<true, true>(first, last, tot) : run<true, false>(first, last, tot);
-    } else {
-      viscous ? run<false, true>(first, last, tot) : run<false, false>(first, last, tot);
-    }
+    with_integrator(integrator, [&](auto policy) {
+      using Integ = decltype(policy);
+      viscous ? run<Integ, true>(first, last, tot) : run<Integ, false>(first, last, tot);
+    });
   }
 };
 
@@ -693,15 +661,11 @@ double wait_until(Ready ready) {
 }
 
 // The opening kick and drift of particles [first, last), on plain doubles (kick_v, kick_w:
-// dt/2 / m and dt/2 / I per species). Velocity Verlet:
-//   v += (dt/2 / m) F;  w += (dt/2 / I) T;  x += dt v
-// Predictor Verlet (u, wu given): the same half-step velocities go to u, wu and move the
-// positions; the arrays get the predicted full-step velocities the forces will see:
-//   u = v + (dt/2 / m) F;  x += dt u;  v = u + (dt/2 / m) F  (= v_n + dt a_n), and so for w.
-// Returns the largest squared displacement from xref, (d0^2 + d1^2) + d2^2 (NaN compares
-// false: a non-finite position does not count here; the forces it gives are caught as
-// non-finite).
-template <bool kPredictor>
+// dt/2 / m and dt/2 / I per species): the policy's open() for each component (integrators.h; u,
+// wu are the half-step arrays of a policy with half_step_arrays, else null). Returns the largest
+// squared displacement from xref, (d0^2 + d1^2) + d2^2 (NaN compares false: a non-finite
+// position does not count here; the forces it gives are caught as non-finite).
+template <class Integ>
 double open_rows(int first, int last, double* __restrict x, double* __restrict v, double* __restrict w,
                  double* __restrict u, double* __restrict wu, const double* __restrict f,
                  const double* __restrict t, const double* __restrict xref, const uint8_t* __restrict species,
@@ -714,18 +678,7 @@ double open_rows(int first, int last, double* __restrict x, double* __restrict v
     double d[3];
     for (int k = 0; k < 3; ++k) {
       const std::size_t q = 3 * static_cast<std::size_t>(i) + k;
-      if constexpr (kPredictor) {
-        const double half_v = v[q] + sv * f[q], half_w = w[q] + sw * t[q];
-        u[q] = half_v;
-        wu[q] = half_w;
-        x[q] = x[q] + dt * half_v;
-        v[q] = half_v + sv * f[q];
-        w[q] = half_w + sw * t[q];
-      } else {
-        v[q] = v[q] + sv * f[q];
-        w[q] = w[q] + sw * t[q];
-        x[q] = x[q] + dt * v[q];
-      }
+      Integ::open(q, x, v, w, u, wu, f, t, sv, sw, dt);
       d[k] = x[q] - xref[q];
     }
     md = std::max(md, (d[0] * d[0] + d[1] * d[1]) + d[2] * d[2]);
@@ -766,7 +719,7 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   const double k_n = c_.k_n, k_s = c_.k_s, dt = c_.dt, h = 0.5 * c_.dt;
   const bool clip = cp.clip_attraction;
   const Update update = mode == Mode::forces_only ? Update::none : Update::half_kick;
-  const bool predictor = c_.integrator == Integrator::predictor_verlet;
+  const bool half_step = keeps_half_step(c_.integrator);
   const double half_skin_sq = 0.25 * c_.skin * c_.skin;
   const double blowup_ratio = s.params.numerics.blowup_overlap_fraction;
 
@@ -800,12 +753,12 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
       args.contact_distance[a + b] = r_sum;
       args.contact_distance_sq[a + b] = r_sum * r_sum;
       args.inv_min_radius[a + b] = 1.0 / std::min(c_.radius[a], c_.radius[b]);
-      args.gamma_n[a + b] = c_.gamma_n_pp[a + b];
-      args.gamma_s[a + b] = c_.gamma_s_pp[a + b];
+      args.law.gamma_n[a + b] = c_.gamma_n_pp[a + b];
+      args.law.gamma_s[a + b] = c_.gamma_s_pp[a + b];
     }
-  args.k_n = k_n;
-  args.mu = cp.mu_pp;
-  args.clip = clip;
+  args.law.k_n = k_n;
+  args.law.mu = cp.mu_pp;
+  args.law.clip = clip;
   const detail::PairKernel& kernel = *kernel_;
   ParticlePass pp;
   pp.x = x->data();
@@ -823,8 +776,8 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   pp.k_s = k_s;
   pp.dt = dt;
   pp.kick = h;
-  double* half_v = predictor ? half_velocity_.data()->data() : nullptr;
-  double* half_w = predictor ? half_omega_.data()->data() : nullptr;
+  double* half_v = half_step ? half_velocity_.data()->data() : nullptr;
+  double* half_w = half_step ? half_omega_.data()->data() : nullptr;
   pp.u = half_v;
   pp.wu = half_w;
   pp.torque_scale = c_.rotation ? 1.0 : 0.0;
@@ -873,11 +826,10 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
       return r;
     };
     const auto open = [&](std::pair<int, int> rows) {
-      if (predictor)
-        return open_rows<true>(rows.first, rows.second, x->data(), v->data(), w->data(), half_v, half_w, fw->data(),
-                               tw->data(), xref->data(), sp, kick_v, kick_w, dt);
-      return open_rows<false>(rows.first, rows.second, x->data(), v->data(), w->data(), nullptr, nullptr, fw->data(),
-                              tw->data(), xref->data(), sp, kick_v, kick_w, dt);
+      return with_integrator(c_.integrator, [&](auto policy) {
+        return open_rows<decltype(policy)>(rows.first, rows.second, x->data(), v->data(), w->data(), half_v, half_w,
+                                           fw->data(), tw->data(), xref->data(), sp, kick_v, kick_w, dt);
+      });
     };
     double my_integrate = 0.0, my_pairs = 0.0;
     {

@@ -46,7 +46,8 @@ struct DerivedConstants {
   // r_i^2/I_i + r_j^2/I_j), 1 without.
   double tangential_mass_factor = 2.0 / 7.0;
   // How much the integrator's error weighs the dissipative forces in its stability limits
-  // (docs/physics.md): 1 for velocity Verlet, 2 for predictor Verlet.
+  // (docs/physics.md): the policy's damping_weight (integrators.h), 1 for velocity Verlet, 2 for
+  // predictor Verlet.
   double damping_weight = 1.0;
 };
 
@@ -197,7 +198,7 @@ class Simulation {
     std::vector<Vec3> position, velocity, omega, force, torque;
     std::array<std::vector<Vec3>, kNumWallSurfaces> wall_spring;
     std::vector<uint8_t> wall_mask;
-    std::vector<Vec3> half_velocity, half_omega;  // predictor_verlet, when drifted
+    std::vector<Vec3> half_velocity, half_omega;  // an integrator with half_step_arrays, when drifted
     int64_t step = 0;
     double time = 0.0, drum_angle = 0.0, max_disp_sq = 0.0;
     bool drifted = false;
@@ -207,7 +208,8 @@ class Simulation {
   // Copies of x, v, w (same indices) that each thread writes for the particles that boundary
   // rows read, after it last moved them (publish_shadow); read instead of the originals.
   std::vector<double> shadow_x_, shadow_v_, shadow_w_;
-  // predictor_verlet only: between the opening kick and the closing one, the velocity arrays
+  // An integrator with half_step_arrays only (integrators.h; predictor_verlet): between the
+  // opening kick and the closing one, the velocity arrays
   // hold the predicted v* = v_n + dt a_n (what the forces see) and these the half-step
   // velocities v_n + dt/2 a_n (what the positions moved with, the wall spring's slip, and where
   // the closing kick starts). Scratch, not state: rebuilt by every opening kick.

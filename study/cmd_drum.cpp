@@ -32,6 +32,7 @@ int cmd_drum(const std::vector<std::string>& args) {
   int threads = 0;
   uint64_t seed = 1;
   std::string preset = "demo", integrator = "velocity_verlet", params_file;
+  const std::string integrator_choices = integrator_list(" | ");
   po::options_description desc("drum options");
   desc.add_options()
       ("preset", po::value(&preset)->default_value(preset), "scene: demo (about 1,700 particles) | paper (13,300)")
@@ -44,7 +45,7 @@ int cmd_drum(const std::vector<std::string>& args) {
        "observable sampling interval [s] (with --params: the run's own unless given)")
       ("steps-per-contact", po::value(&spc)->default_value(spc), "dt = t_c,min / this")
       ("stiffness-scale", po::value(&stiffness)->default_value(stiffness), "multiplies K_n")
-      ("integrator", po::value(&integrator)->default_value(integrator), "velocity_verlet | predictor_verlet")
+      ("integrator", po::value(&integrator)->default_value(integrator), integrator_choices.c_str())
       ("seed", po::value(&seed)->default_value(seed), "placement seed")
       ("threads", po::value(&threads)->default_value(threads), "OpenMP threads (0 = default; results never depend on it)");
   po::variables_map vm;

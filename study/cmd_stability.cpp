@@ -60,13 +60,14 @@ int cmd_stability(const std::vector<std::string>& args) {
   int threads = 1;
   bool resting = false;
   std::string preset = "small", integrator = "all", format = "table", initial;
+  const std::string integrator_choices = integrator_list(" | ") + " | all";
   po::options_description desc("stability options");
   desc.add_options()
       ("preset", po::value(&preset)->default_value(preset),
        "scene: small (24 mm x 30 mm drum, about 670 particles) | demo (about 1,700) | paper (13,300)")
       ("ratio", po::value(&ratio)->default_value(ratio), "density ratio rho_small / rho_large (ignored with --initial)")
       ("initial", po::value(&initial), "start from this LAMMPS data file (paper drum) instead of settling")
-      ("integrator", po::value(&integrator)->default_value(integrator), "velocity_verlet | predictor_verlet | all")
+      ("integrator", po::value(&integrator)->default_value(integrator), integrator_choices.c_str())
       ("warmup", po::value(&warmup)->default_value(warmup),
        "simulated seconds of rotation at N = 20 before probing (the bed flows) [s]")
       ("resting", po::bool_switch(&resting), "probe the settled bed in the resting drum (no warm-up, no rotation)")
@@ -86,7 +87,7 @@ int cmd_stability(const std::vector<std::string>& args) {
   if (threads < 0) throw UsageError("--threads = " + std::to_string(threads) + ": must be >= 0");
   std::vector<Integrator> integrators;
   if (integrator == "all") {
-    integrators = {Integrator::velocity_verlet, Integrator::predictor_verlet};
+    integrators = all_integrators();
   } else {
     try {
       integrators = {integrator_from_name(integrator)};

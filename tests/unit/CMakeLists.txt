@@ -1,4 +1,5 @@
 add_executable(segwave_unit_tests
+  test_contact_law.cpp
   test_neighbor.cpp
   test_observables.cpp
   test_measures.cpp
