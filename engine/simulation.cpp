@@ -1,8 +1,6 @@
 #include "simulation.h"
 
 #include <omp.h>
-#include <sched.h>
-#include <xmmintrin.h>
 
 #include <algorithm>
 #include <cmath>
@@ -16,6 +14,7 @@
 
 #include "contact_law.h"
 #include "observables.h"
+#include "block_scheduler.h"
 #include "pair_kernel.h"
 
 namespace segwave {
@@ -226,6 +225,10 @@ static int thread_count(const SimulationParams& p) {
   return p.numerics.threads > 0 ? p.numerics.threads : omp_get_max_threads();
 }
 
+Simulation::~Simulation() = default;
+Simulation::Simulation(Simulation&&) noexcept = default;
+Simulation& Simulation::operator=(Simulation&&) noexcept = default;
+
 Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
   validate(state_.params);
   const std::size_t n = state_.size();
@@ -239,11 +242,8 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
   }
   c_ = derive_constants(state_.params, present);
   kernel_ = &detail::select_pair_kernel();
-  {
-    const int nt = thread_count(state_.params);
-    load_.assign(nt, ThreadLoad{});
-    share_.assign(nt, 1.0 / nt);
-  }
+  team_ = std::make_unique<Team>();
+  team_->set_team(thread_count(state_.params));
 
   const std::vector<StabilityLimit> limits = stability_limits(c_);
   double max_stable_dt = std::numeric_limits<double>::infinity();
@@ -333,118 +333,29 @@ void Simulation::rebuild_neighbors(bool resort) {
   // Work estimate per particle, in units of one list slot: its row's slots (distance tests
   // and contacts) plus walls, gravity and the update. The measured shares correct the rest.
   constexpr int64_t kParticleWork = 4;
-  work_prefix_.assign(n + 1, 0);
+  std::vector<int64_t> work_prefix(n + 1, 0);
   for (std::size_t i = 0; i < n; ++i)
-    work_prefix_[i + 1] = work_prefix_[i] + kParticleWork + (list_.row_start[i + 1] - list_.row_start[i]);
-  reach_.resize(n);
-  int32_t reach = -1;
+    work_prefix[i + 1] = work_prefix[i] + kParticleWork + (list_.row_start[i + 1] - list_.row_start[i]);
+  // reach[i]: the largest partner index of rows 0 .. i (-1 if none).
+  std::vector<int32_t> reach(n);
+  int32_t largest = -1;
   for (std::size_t i = 0; i < n; ++i) {
-    for (int32_t k = list_.row_start[i]; k < list_.row_start[i + 1]; ++k) reach = std::max(reach, list_.partner[k]);
-    reach_[i] = reach;
+    for (int32_t k = list_.row_start[i]; k < list_.row_start[i + 1]; ++k) largest = std::max(largest, list_.partner[k]);
+    reach[i] = largest;
   }
-  shadow_x_.resize(3 * n);
-  shadow_v_.resize(3 * n);
-  shadow_w_.resize(3 * n);
+  team_->set_rows(std::move(work_prefix), std::move(reach));
   const std::size_t slots = list_.slots();
   slot_kind_.resize(slots);
 #pragma omp parallel for schedule(static) num_threads(thread_count(state_.params))
   for (std::size_t k = 0; k < slots; ++k)
     slot_kind_[k] = static_cast<uint8_t>(state_.species[list_.row_of[k]] + state_.species[list_.partner[k]]);
-  publish_shadow_all();
+  team_->publish_shadow_all(shadow_sources());
   max_disp_sq_ = 0.0;
   timings_.rebuild += omp_get_wtime() - t0;
 }
 
-// Each thread of the team owns one contiguous block of particles for the whole step, so the
-// positions, velocities and forces it writes are the ones it reads next (measured: interleaved
-// chunks made two threads slower than one, and even blocks that differ between the passes of
-// a step cost 10 % at two threads). The blocks split the work estimate in the proportions
-// share_, which rebalance() adapts to the measured speed of each thread (a shared host's cores
-// do not run alike). Each particle's arithmetic is the same whichever thread does it: results
-// do not depend on the split.
-std::pair<int, int> Simulation::thread_rows() const { return rows_of(omp_get_thread_num(), omp_get_num_threads()); }
-
-std::pair<int, int> Simulation::rows_of(int t, int team) const {
-  const double total = static_cast<double>(work_prefix_.back());
-  const auto start = [&](int k) {
-    if (k >= team) return static_cast<int>(work_prefix_.size()) - 1;
-    double before = 0.0;
-    if (static_cast<int>(share_.size()) == team) {
-      for (int m = 0; m < k; ++m) before += share_[m];
-    } else {
-      before = static_cast<double>(k) / team;
-    }
-    const auto target = static_cast<int64_t>(total * before);
-    return static_cast<int>(std::lower_bound(work_prefix_.begin(), work_prefix_.end(), target) - work_prefix_.begin());
-  };
-  return {start(t), start(t + 1)};
-}
-
-// Rows of [first, last) from which partners may lie beyond `last` (reach_ is a running maximum).
-int Simulation::boundary_row(int first, int last, bool last_thread) const {
-  if (last_thread) return last;
-  return static_cast<int>(std::lower_bound(reach_.begin() + first, reach_.begin() + last, last) - reach_.begin());
-}
-
-// Thread t's shadow copies: the front of its block, which earlier threads' boundary rows read,
-// and the partners of its own boundary rows that lie in its block. Only with the measured
-// split (share_ sized to the team), the one the force pass then uses.
-void Simulation::publish_shadow(int t, int team) {
-  if (team < 2 || static_cast<int>(share_.size()) != team) return;
-  const auto [first, last] = rows_of(t, team);
-  const auto copy = [&](int lo, int hi) {
-    if (lo >= hi) return;
-    const auto from = static_cast<std::size_t>(lo), to = static_cast<std::size_t>(hi);
-    std::memcpy(&shadow_x_[3 * from], state_.position[from].data(), (to - from) * sizeof(Vec3));
-    std::memcpy(&shadow_v_[3 * from], state_.velocity[from].data(), (to - from) * sizeof(Vec3));
-    std::memcpy(&shadow_w_[3 * from], state_.omega[from].data(), (to - from) * sizeof(Vec3));
-  };
-  const int front_end = first > 0 ? std::min(last, reach_[first - 1] + 1) : first;
-  const int boundary = boundary_row(first, last, t + 1 == team);
-  if (front_end >= boundary) {
-    copy(first, last);
-  } else {
-    copy(first, front_end);
-    copy(boundary, last);
-  }
-}
-
-void Simulation::publish_shadow_all() {
-  const int team = static_cast<int>(share_.size());
-  for (int t = 0; t < team; ++t) publish_shadow(t, team);
-}
-
-void Simulation::record_load(std::pair<int, int> rows, double seconds) {
-  const auto t = static_cast<std::size_t>(omp_get_thread_num());
-  if (t >= load_.size()) return;
-  load_[t].busy += seconds;
-  load_[t].work += static_cast<double>(work_prefix_[rows.second] - work_prefix_[rows.first]);
-}
-
-void Simulation::rebalance() {
-  if (share_.size() == load_.size() && share_.size() >= 2) {
-    std::vector<double> rate(share_.size());
-    double sum = 0.0;
-    bool measured = true;
-    for (std::size_t t = 0; t < share_.size(); ++t) {
-      measured = measured && load_[t].busy > 0.0 && load_[t].work > 0.0;
-      rate[t] = measured ? load_[t].work / load_[t].busy : 0.0;
-      sum += rate[t];
-    }
-    if (measured && sum > 0.0) {
-      // Half-way towards the shares that would have balanced the last interval, and never
-      // below a tenth of an even share, so a thread stalled once by the host is not starved.
-      const double floor_share = 0.1 / static_cast<double>(share_.size());
-      double norm = 0.0;
-      for (std::size_t t = 0; t < share_.size(); ++t) {
-        share_[t] = std::max(floor_share, 0.5 * share_[t] + 0.5 * rate[t] / sum);
-        norm += share_[t];
-      }
-      for (double& x : share_) x /= norm;
-      publish_shadow_all();  // the blocks moved
-    }
-  }
-  for (ThreadLoad& l : load_) l = ThreadLoad{};
+std::array<const double*, 3> Simulation::shadow_sources() const {
+  return {state_.position.data()->data(), state_.velocity.data()->data(), state_.omega.data()->data()};
 }
 
 double Simulation::max_displacement_sq() const {
@@ -644,22 +555,6 @@ struct ParticlePass {
 
 namespace {
 
-// Spins (then yields, when there are more threads than cores) until ready() holds; returns
-// the seconds waited.
-template <class Ready>
-double wait_until(Ready ready) {
-  if (ready()) return 0.0;
-  const double t0 = omp_get_wtime();
-  for (int spin = 0; !ready(); ++spin) {
-    if (spin < 4096) {
-      _mm_pause();
-    } else {
-      sched_yield();
-    }
-  }
-  return omp_get_wtime() - t0;
-}
-
 // The opening kick and drift of particles [first, last), on plain doubles (kick_v, kick_w:
 // dt/2 / m and dt/2 / I per species): the policy's open() for each component (integrators.h; u,
 // wu are the half-step arrays of a policy with half_step_arrays, else null). Returns the largest
@@ -688,8 +583,10 @@ double open_rows(int first, int last, double* __restrict x, double* __restrict v
 
 }  // namespace
 
+namespace detail {
+
 // Maxima, sums of counts, and the probe (0 or NaN): the same whatever the order.
-void Simulation::Arrival::Report::add(const Report& o) {
+void StepReport::add(const StepReport& o) {
   max_disp_sq = std::max(max_disp_sq, o.max_disp_sq);
   max_ratio = std::max(max_ratio, o.max_ratio);
   probe += o.probe;
@@ -697,21 +594,140 @@ void Simulation::Arrival::Report::add(const Report& o) {
   wall_contacts += o.wall_contacts;
 }
 
-// Steps of one parallel region (docs/physics.md, "Determinism"). Each thread owns one block of
-// particles and runs the steps at its own pace; no barrier separates the steps. The threads
-// wait for one another only where data pass between them:
-//  - before its boundary rows, a thread waits until the later threads have moved their
-//    particles for this step (their arrival), since it reads their shadow copies;
-//  - before adding earlier threads' contacts with its particles, it waits for their hand-over;
-//  - before it changes the state (pass 2), it waits for every thread's arrival: their
-//    reports (largest displacement, the last step's overlaps and non-finite values) decide,
-//    the same way in every thread, whether the list must be rebuilt first or the run stopped.
-// The pair pass before that decision writes only the force sums, which the particle pass of a
-// step rewrites, so it is simply repeated after a rebuild. A stop for a blow-up in step k is
-// decided in step k + 1, after the threads have moved their particles once more: run()
-// then repeats the steps from its rewind point one at a time, which stops exactly after step k.
-// Every particle's arithmetic is that of a single thread, in the same order (bits identical
-// for any thread count and any split into calls).
+}  // namespace detail
+
+namespace {
+
+// The passes of one DEM step, as the block scheduler runs them (block_scheduler.h) for each
+// thread's block: the integrator's opening kick and drift; the pair pass (distance tests of the
+// rows before the boundary while the scheduler prefetches; the boundary rows' contacts, whose
+// forces on later threads' particles are handed over; the rest of the block's; the earlier
+// threads' hand-overs); the decision on the team's report; pass 2 (walls, gravity, closing kick).
+// Every sum takes its contacts in decreasing slot order: the boundary rows' first, then the rest
+// of the block's, then those of earlier threads' rows (smaller slots), whatever the split. Every
+// particle's arithmetic is that of a single thread, in the same order.
+struct StepPasses {
+  using Report = detail::StepReport;
+  using Scratch = detail::PairScratch;
+  const detail::PairKernel* kernel;
+  detail::PairKernelArgs args, boundary_args;  // boundary_args reads partners from the shadows
+  std::vector<Scratch>* scratch;
+  const int32_t *row_start, *partner;
+  Vec3 *fw, *tw;
+  ParticlePass pp;
+  // The opening kick and drift.
+  Integrator integrator;
+  double *x, *v, *w, *half_v, *half_w;
+  const double *xref;
+  const uint8_t* species;
+  double kick_v[kNumSpecies], kick_w[kNumSpecies], dt;
+  // The decision.
+  bool moves;
+  double half_skin_sq, blowup_ratio;
+  // Thread 0's books: contacts of the completed steps, the last one's report, why it stopped.
+  int64_t contacts_sum = 0;
+  Report latest;
+  enum class Why { none, rebuild, blowup } why = Why::none;
+
+  Scratch& mine(const detail::Block& b) { return (*scratch)[b.t]; }
+
+  void open(const detail::Block& b, Report& r) {
+    r.max_disp_sq = with_integrator(integrator, [&](auto policy) {
+      return open_rows<decltype(policy)>(b.first, b.last, x, v, w, half_v, half_w, fw->data(), tw->data(), xref,
+                                         species, kick_v, kick_w, dt);
+    });
+  }
+
+  std::size_t begin(const detail::Block& b) {
+    Scratch& m = mine(b);
+    const auto room = static_cast<std::size_t>(row_start[b.last] - row_start[b.first]);
+    if (m.touching.size() < room) m.touching.resize(room);
+    m.n_rest = m.n_boundary = 0;
+    for (int i = b.first; i < b.last; ++i) {
+      fw[i].setZero();
+      tw[i].setZero();
+    }
+    return room;
+  }
+
+  // The distance tests of the rows before the boundary need only this block's particles.
+  void interior(const detail::Block& b, int chunk, int chunks) {
+    Scratch& m = mine(b);
+    const int64_t s0 = row_start[b.first], s1 = row_start[b.boundary];
+    m.n_rest += kernel->find_touching(args, s0 + (s1 - s0) * chunk / chunks, s0 + (s1 - s0) * (chunk + 1) / chunks,
+                                      m.touching.data() + m.n_rest);
+  }
+
+  void boundary(const detail::Block& b, Report& r, detail::HandOver& out) {
+    Scratch& m = mine(b);
+    const detail::PairKernelArgs& a = b.shadowed ? boundary_args : args;
+    int32_t* touching = m.touching.data() + (row_start[b.boundary] - row_start[b.first]);
+    detail::ForeignContacts handed{out.slot.data(), out.value.data(), 0};
+    m.n_boundary = kernel->find_touching(a, row_start[b.boundary], row_start[b.last], touching);
+    std::reverse(touching, touching + m.n_boundary);
+    r.max_ratio = kernel->contacts(a, touching, m.n_boundary, b.partner_end, &handed);
+    out.count = handed.count;
+  }
+
+  void rest(const detail::Block& b, Report& r, detail::HandOver& out) {
+    Scratch& m = mine(b);
+    int32_t* touching = m.touching.data();
+    std::reverse(touching, touching + m.n_rest);
+    detail::ForeignContacts handed{out.slot.data(), out.value.data(), out.count};
+    r.max_ratio = std::max(r.max_ratio, kernel->contacts(args, touching, m.n_rest, b.partner_end, &handed));
+    r.pair_contacts = m.n_boundary + m.n_rest;
+  }
+
+  // Earlier threads' contacts with this block's particles, in decreasing slot order.
+  void receive(const detail::Block& b, const detail::HandOver& in) {
+    static_assert(detail::kHandOverWidth == 6);  // the force on the row particle, n x F_t
+    for (int64_t q = 0; q < in.count; ++q) {
+      const int j = partner[in.slot[q]];
+      if (j < b.first || j >= b.last) continue;
+      const double* val = &in.value[6 * q];
+      fw[j] -= Vec3(val[0], val[1], val[2]);
+      tw[j] += Vec3(val[3], val[4], val[5]);
+    }
+  }
+
+  // A blow-up in the step before (a non-finite value, an overlap past the limit) stops the
+  // region, and so does a displacement past half the skin (the list must be rebuilt first).
+  bool decide(const detail::Block& b, const Report& before) {
+    if (b.step > 0) {
+      if (b.t == 0) {
+        contacts_sum += before.pair_contacts;
+        latest = before;
+      }
+      if (!(before.probe == 0.0) || before.max_ratio > blowup_ratio) {
+        if (b.t == 0) why = Why::blowup;
+        return false;
+      }
+    }
+    if (moves && !(before.max_disp_sq <= half_skin_sq)) {
+      if (b.t == 0) why = Why::rebuild;
+      return false;
+    }
+    return true;
+  }
+
+  // Pass 2: the block's contact sums are complete (no other thread adds to them now).
+  void finish(const detail::Block& b, Report& r) {
+    ParticlePass::Totals tot;
+    pp.run_for(b.first, b.last, tot);
+    r.max_ratio = std::max(r.max_ratio, tot.max_ratio);
+    r.wall_contacts = tot.wall_contacts;
+    r.probe = tot.nonfinite_probe;
+    r.max_disp_sq = tot.max_disp_sq;
+  }
+};
+
+}  // namespace
+
+// Steps of one parallel region: the DEM's passes (StepPasses) on the block scheduler. A stop for
+// a blow-up in step k is decided in step k + 1, after the threads have moved their particles once
+// more: run() then repeats the steps from its rewind point one at a time, which stops exactly
+// after step k. The pair pass before a decision writes only the force sums, which the particle
+// pass of a step rewrites, so it is simply repeated after a rebuild.
 Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode, bool drifted) {
   SimulationState& s = state_;
   const int nt = thread_count(s.params);
@@ -720,21 +736,17 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   const bool clip = cp.clip_attraction;
   const Update update = mode == Mode::forces_only ? Update::none : Update::half_kick;
   const bool half_step = keeps_half_step(c_.integrator);
-  const double half_skin_sq = 0.25 * c_.skin * c_.skin;
-  const double blowup_ratio = s.params.numerics.blowup_overlap_fraction;
 
   Vec3* x = s.position.data();
   Vec3* v = s.velocity.data();
   Vec3* w = s.omega.data();
   const Vec3* xref = s.reference_position.data();
-  const uint8_t* sp = s.species.data();
   Vec3* fw = s.force.data();   // pass 1 leaves the contact sums here, pass 2 the totals
   Vec3* tw = s.torque.data();  // pass 1: sum of n x F_t over the contacts; pass 2: the torque
-  const int32_t* row_start = list_.row_start.data();
-  const int32_t* partner = list_.partner.data();
 
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
-  detail::PairKernelArgs args;
+  StepPasses passes;
+  detail::PairKernelArgs& args = passes.args;
   args.x = x->data();
   args.v = v->data();
   args.w = w->data();
@@ -743,7 +755,7 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   args.vj = args.v;
   args.wj = args.w;
   args.row_of = list_.row_of.data();
-  args.partner = partner;
+  args.partner = list_.partner.data();
   args.kind = slot_kind_.data();
   args.force = fw->data();
   args.cross = tw->data();
@@ -759,8 +771,21 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   args.law.k_n = k_n;
   args.law.mu = cp.mu_pp;
   args.law.clip = clip;
-  const detail::PairKernel& kernel = *kernel_;
-  ParticlePass pp;
+  // The boundary rows read their partners from the shadow copies, so that no thread reads the
+  // cache lines of particles another thread is about to update.
+  passes.boundary_args = args;
+  passes.boundary_args.xj = team_->shadow(0);
+  passes.boundary_args.vj = team_->shadow(1);
+  passes.boundary_args.wj = team_->shadow(2);
+  passes.kernel = kernel_;
+  if (scratch_.size() < static_cast<std::size_t>(nt)) scratch_.resize(nt);
+  passes.scratch = &scratch_;
+  passes.row_start = list_.row_start.data();
+  passes.partner = list_.partner.data();
+  passes.fw = fw;
+  passes.tw = tw;
+
+  ParticlePass& pp = passes.pp;
   pp.x = x->data();
   pp.v = v->data();
   pp.w = w->data();
@@ -769,7 +794,7 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   pp.torque = tw->data();
   for (int surface = 0; surface < kNumWallSurfaces; ++surface) pp.spring[surface] = s.wall_spring[surface].data()->data();
   pp.radius = s.radius.data();
-  pp.species = sp;
+  pp.species = s.species.data();
   pp.wall_mask = wall_mask_.data();
   pp.c = &c_;
   pp.k_n = k_n;
@@ -790,239 +815,39 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
   pp.divider = divider_;
   pp.update = update;
 
-  double kick_v[kNumSpecies], kick_w[kNumSpecies];  // the opening kick per species
-  for (int a = 0; a < kNumSpecies; ++a) {
-    kick_v[a] = h * c_.inv_mass[a];
-    kick_w[a] = h * c_.inv_inertia[a];
+  passes.integrator = c_.integrator;
+  passes.x = x->data();
+  passes.v = v->data();
+  passes.w = w->data();
+  passes.half_v = half_v;
+  passes.half_w = half_w;
+  passes.xref = xref->data();
+  passes.species = s.species.data();
+  for (int a = 0; a < kNumSpecies; ++a) {  // the opening kick per species
+    passes.kick_v[a] = h * c_.inv_mass[a];
+    passes.kick_w[a] = h * c_.inv_inertia[a];
   }
-  const auto n_all = static_cast<int32_t>(s.size());
-  if (scratch_.size() < static_cast<std::size_t>(nt)) scratch_.resize(nt);
-  if (sync_size_ < nt) {
-    published_ = std::make_unique<Published[]>(nt);
-    arrival_ = std::make_unique<Arrival[]>(nt);
-    sync_size_ = nt;
-  }
-  // Epochs: arrival e0 + k means "ready for step k's forces"; hand-over e0 + k is step k's.
-  const int64_t e0 = epoch_;
-  epoch_ += m + 1;
-  const int balance_start = balance_steps_;
-  int64_t completed = m;
-  Outcome::Stop stop = Outcome::Stop::done;
-  Arrival::Report latest;    // the team's report of the last completed step
-  int64_t contacts_sum = 0;  // particle-particle contacts over the completed steps
-  double t0_integrate = 0.0, t0_pairs = 0.0;  // thread 0's books
+  passes.dt = dt;
+  passes.moves = mode != Mode::forces_only;
+  passes.half_skin_sq = 0.25 * c_.skin * c_.skin;
+  passes.blowup_ratio = s.params.numerics.blowup_overlap_fraction;
+
   const double t_region = omp_get_wtime();
-#pragma omp parallel num_threads(nt)
-  {
-    const int t = omp_get_thread_num(), team = omp_get_num_threads();
-    const auto post = [&](int64_t e, const Arrival::Report& r) {
-      arrival_[t].report[e & 1] = r;
-      arrival_[t].epoch.store(e, std::memory_order_release);
-    };
-    const auto arrived = [&](int u, int64_t e) { return arrival_[u].epoch.load(std::memory_order_acquire) >= e; };
-    const auto combine = [&](int64_t e) {
-      Arrival::Report r;
-      for (int u = 0; u < team; ++u) r.add(arrival_[u].report[e & 1]);
-      return r;
-    };
-    const auto open = [&](std::pair<int, int> rows) {
-      return with_integrator(c_.integrator, [&](auto policy) {
-        return open_rows<decltype(policy)>(rows.first, rows.second, x->data(), v->data(), w->data(), half_v, half_w,
-                                           fw->data(), tw->data(), xref->data(), sp, kick_v, kick_w, dt);
-      });
-    };
-    double my_integrate = 0.0, my_pairs = 0.0;
-    {
-      const double t_start = omp_get_wtime();
-      const auto rows = thread_rows();
-      Arrival::Report r;
-      if (mode == Mode::steps && !drifted) {
-        r.max_disp_sq = open(rows);
-        publish_shadow(t, team);
-      }
-      const double busy = omp_get_wtime() - t_start;
-      my_integrate += busy;
-      record_load(rows, busy);
-      post(e0, r);
-    }
-    for (int64_t k = 0; k < m; ++k) {
-      const int64_t e = e0 + k;
-      const double t_start = omp_get_wtime();
-      const auto rows = thread_rows();
-      const auto [first, last] = rows;
-      // Partners at or beyond partner_end belong to later threads. Rows from `boundary` on may
-      // have such partners; earlier rows have none (reach_ is a running maximum).
-      const int32_t partner_end = t + 1 < team ? last : n_all;
-      const int boundary = boundary_row(first, last, t + 1 == team);
-      // The boundary rows read their partners from the shadow copies, so that no thread reads
-      // the cache lines of particles another thread is about to update.
-      const bool shadowed = team > 1 && static_cast<int>(share_.size()) == team;
-      detail::PairKernelArgs boundary_args = args;
-      if (shadowed) {
-        boundary_args.xj = shadow_x_.data();
-        boundary_args.vj = shadow_v_.data();
-        boundary_args.wj = shadow_w_.data();
-      }
-      ThreadScratch& mine = scratch_[t];
-      std::vector<int32_t>& touching = mine.touching;
-      const auto room = static_cast<std::size_t>(row_start[last] - row_start[first]);
-      if (touching.size() < room) touching.resize(room);
-      if (mine.cross_slot.size() < room) {
-        mine.cross_slot.resize(room);
-        mine.cross_value.resize(6 * room);
-      }
-      for (int i = first; i < last; ++i) {
-        fw[i].setZero();
-        tw[i].setZero();
-      }
-      double waited = 0.0;
-      // (0) The distance tests of the rows before the boundary need only this block's
-      // particles. While they run, the lines that the boundary rows need from other cores are
-      // prefetched, once the next thread has arrived: its shadow copies, and this thread's
-      // hand-over buffers, which the later threads read last step.
-      int32_t* rest_touching = touching.data();
-      int32_t* boundary_touching = touching.data() + (row_start[boundary] - row_start[first]);
-      int64_t n_rest = 0;
-      {
-        struct Stream {
-          const char* base;
-          std::size_t bytes;
-          bool write;
-        } streams[5];
-        int n_streams = 0;
-        if (boundary < last && shadowed) {
-          const int next_first = last, next_last = rows_of(t + 1, team).second;
-          const int front_end = std::min(next_last, reach_[next_first - 1] + 1);
-          if (front_end > next_first) {
-            const std::size_t off = 3 * static_cast<std::size_t>(next_first);
-            const std::size_t len = 3 * static_cast<std::size_t>(front_end - next_first) * sizeof(double);
-            for (const double* base : {shadow_x_.data(), shadow_v_.data(), shadow_w_.data()})
-              streams[n_streams++] = {reinterpret_cast<const char*>(base + off), len, false};
-          }
-          const auto expect = static_cast<std::size_t>(std::min<int64_t>(mine.cross_count + 64, static_cast<int64_t>(room)));
-          streams[n_streams++] = {reinterpret_cast<const char*>(mine.cross_slot.data()), expect * sizeof(int32_t), true};
-          streams[n_streams++] = {reinterpret_cast<const char*>(mine.cross_value.data()), 6 * expect * sizeof(double), true};
-        }
-        constexpr int kChunks = 32;
-        const int64_t s0 = row_start[first], s1 = row_start[boundary];
-        int fetched = 0;  // chunks of the streams prefetched so far
-        for (int chunk = 0; chunk < kChunks; ++chunk) {
-          n_rest += kernel.find_touching(args, s0 + (s1 - s0) * chunk / kChunks, s0 + (s1 - s0) * (chunk + 1) / kChunks,
-                                         rest_touching + n_rest);
-          if (n_streams == 0 || fetched > chunk || !arrived(t + 1, e)) continue;
-          for (const Stream& st : streams) {
-            if (&st == streams + n_streams) break;
-            const std::size_t b1 = st.bytes * (fetched + 1) / kChunks;
-            for (std::size_t b = (st.bytes * fetched / kChunks) & ~std::size_t{63}; b < b1; b += 64) {
-              if (st.write) {
-                __asm__ volatile("prefetchw %0" : : "m"(st.base[b]));  // a no-op where unsupported
-              } else {
-                __builtin_prefetch(st.base + b, 0, 3);
-              }
-            }
-          }
-          ++fetched;
-        }
-      }
-      // (a) The boundary rows, once the later threads have arrived, so that their contacts
-      // with later threads' particles are handed over early. Every sum takes its contacts in
-      // decreasing slot order: the boundary rows' first, then the rest of the block's, then
-      // those of earlier threads' rows (smaller slots), whatever the split.
-      if (boundary < last)
-        for (int u = t + 1; u < team; ++u) waited += wait_until([&] { return arrived(u, e); });
-      detail::ForeignContacts handed{mine.cross_slot.data(), mine.cross_value.data(), 0};
-      const int64_t n_boundary =
-          kernel.find_touching(boundary_args, row_start[boundary], row_start[last], boundary_touching);
-      std::reverse(boundary_touching, boundary_touching + n_boundary);
-      Arrival::Report r;
-      r.max_ratio = kernel.contacts(boundary_args, boundary_touching, n_boundary, partner_end, &handed);
-      mine.cross_count = handed.count;
-      published_[t].epoch.store(e, std::memory_order_release);
-      // (b) The rest of the block.
-      std::reverse(rest_touching, rest_touching + n_rest);
-      r.max_ratio = std::max(r.max_ratio, kernel.contacts(args, rest_touching, n_rest, partner_end, &handed));
-      r.pair_contacts = n_boundary + n_rest;
-      // (c) Earlier threads' contacts with this block's particles, in decreasing slot order.
-      for (int from = t - 1; from >= 0; --from) {
-        waited += wait_until([&] { return published_[from].epoch.load(std::memory_order_acquire) >= e; });
-        const ThreadScratch& in = scratch_[from];
-        for (int64_t q = 0; q < in.cross_count; ++q) {
-          const int j = partner[in.cross_slot[q]];
-          if (j < first || j >= last) continue;
-          const double* val = &in.cross_value[6 * q];
-          fw[j] -= Vec3(val[0], val[1], val[2]);
-          tw[j] += Vec3(val[3], val[4], val[5]);
-        }
-      }
-      const double t_decide = omp_get_wtime();
-      if (t == 0) my_pairs += t_decide - t_start;
-      // The decision, the same in every thread: all have arrived for this step.
-      for (int u = 0; u < team; ++u) waited += wait_until([&] { return arrived(u, e); });
-      const Arrival::Report before = combine(e);
-      if (k > 0) {
-        if (t == 0) {
-          contacts_sum += before.pair_contacts;
-          latest = before;
-        }
-        if (!(before.probe == 0.0) || before.max_ratio > blowup_ratio) {
-          if (t == 0) {
-            completed = k;
-            stop = Outcome::Stop::blowup;
-          }
-          break;
-        }
-      }
-      if (mode != Mode::forces_only && !(before.max_disp_sq <= half_skin_sq)) {
-        if (t == 0) {
-          completed = k;
-          stop = Outcome::Stop::rebuild;
-        }
-        break;
-      }
-      // (d) Pass 2: the block's contact sums are complete (no other thread adds to them now).
-      ParticlePass::Totals tot;
-      pp.run_for(first, last, tot);
-      r.max_ratio = std::max(r.max_ratio, tot.max_ratio);
-      r.wall_contacts = tot.wall_contacts;
-      r.probe = tot.nonfinite_probe;
-      const double t_open = omp_get_wtime();
-      bool moved = false;
-      r.max_disp_sq = tot.max_disp_sq;
-      if (mode == Mode::steps && k + 1 < m) {
-        r.max_disp_sq = open(rows);
-        moved = true;
-      }
-      // Every reader of this thread's shadow copies is past its boundary rows (this thread
-      // waited for their hand-over above).
-      if (moved) publish_shadow(t, team);
-      const double t_end = omp_get_wtime();
-      if (t == 0 && mode == Mode::steps) my_integrate += t_end - t_open;
-      record_load(rows, t_end - t_start - waited);
-      post(e + 1, r);
-      if ((balance_start + k + 1) % kBalanceInterval == 0 && k + 1 < m) {
-#pragma omp barrier
-#pragma omp master
-        rebalance();
-#pragma omp barrier
-      }
-    }
-    if (t == 0) {
-      t0_integrate = my_integrate;
-      t0_pairs = my_pairs;
-    }
+  const auto res = team_->run(m, nt, /*open_first=*/mode == Mode::steps && !drifted, passes.moves, passes,
+                              shadow_sources());
+  Outcome::Stop stop = Outcome::Stop::done;
+  if (res.stop == Team::Stop::done) {
+    passes.contacts_sum += res.final.pair_contacts;
+    passes.latest = res.final;
+  } else {
+    stop = passes.why == StepPasses::Why::blowup ? Outcome::Stop::blowup : Outcome::Stop::rebuild;
   }
-  if (stop == Outcome::Stop::done) {
-    Arrival::Report r;
-    for (int u = 0; u < sync_size_; ++u)
-      if (arrival_[u].epoch.load(std::memory_order_acquire) == e0 + m)  // else not in this team
-        r.add(arrival_[u].report[(e0 + m) & 1]);
-    contacts_sum += r.pair_contacts;
-    latest = r;
-  }
+  const int64_t completed = res.completed;
   const double region = omp_get_wtime() - t_region;
-  timings_.integrate += t0_integrate;
-  timings_.pairs += t0_pairs;
-  timings_.gather += region - t0_integrate - t0_pairs;
+  timings_.integrate += res.open_seconds;
+  timings_.pairs += res.pair_seconds;
+  timings_.gather += region - res.open_seconds - res.pair_seconds;
+  const detail::StepReport& latest = passes.latest;
   if (completed > 0 || mode == Mode::forces_only) {  // else the last step is an earlier region's
     stats_.pair_contacts = latest.pair_contacts;
     stats_.wall_contacts = latest.wall_contacts;
@@ -1030,11 +855,7 @@ Simulation::Outcome Simulation::advance(int64_t m, double wall_omega, Mode mode,
     max_ratio_ = latest.max_ratio;
     bad_value_ = !(latest.probe == 0.0);
   }
-  if (mode != Mode::forces_only) {
-    stats_.pair_contacts_total += contacts_sum;
-    balance_steps_ = static_cast<int>((balance_start + completed) % kBalanceInterval);
-    if (stop == Outcome::Stop::done && completed > 0 && balance_steps_ == 0) rebalance();
-  }
+  if (mode != Mode::forces_only) stats_.pair_contacts_total += passes.contacts_sum;
   return {completed, stop};
 }
 
@@ -1052,15 +873,11 @@ void Simulation::set_threads(int threads) {
                                                ": must be >= 0 (0 = OpenMP default)");
   state_.params.numerics.threads = threads;
   const int nt = thread_count(state_.params);
-  if (static_cast<int>(share_.size()) == nt) return;
+  if (team_->team() == nt) return;
   // A team of a size seen before takes up the split it had measured, a new one an even split;
   // either writes its shadow copies afresh.
-  kept_shares_[static_cast<int>(share_.size())] = share_;
-  const auto kept = kept_shares_.find(nt);
-  share_ = kept != kept_shares_.end() ? kept->second : std::vector<double>(nt, 1.0 / nt);
-  load_.assign(nt, ThreadLoad{});
-  balance_steps_ = 0;
-  publish_shadow_all();
+  team_->set_team(nt);
+  team_->publish_shadow_all(shadow_sources());
 }
 
 void Simulation::run(int64_t n, bool omega_on) { run_steps(n, omega_on, /*lagged=*/true, /*drifted=*/false); }
@@ -1120,7 +937,7 @@ void Simulation::rewind_point(bool save) {
   copy(s.time, rewind_.time);
   copy(s.drum_angle, rewind_.drum_angle);
   copy(max_disp_sq_, rewind_.max_disp_sq);
-  if (!save) publish_shadow_all();
+  if (!save) team_->publish_shadow_all(shadow_sources());
 }
 
 void Simulation::report_blowup() const {

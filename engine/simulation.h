@@ -18,6 +18,24 @@ namespace segwave {
 
 namespace detail {
 struct PairKernel;
+template <class Report, int kShadowed>
+class BlockScheduler;
+
+// What each thread reports to the team after a step (block_scheduler.h).
+struct StepReport {
+  double max_disp_sq = 0.0;  // largest squared displacement since the list build
+  double max_ratio = 0.0;    // overlap / smaller radius, pairs and walls
+  double probe = 0.0;        // 0, or NaN once a value is not finite
+  int64_t pair_contacts = 0;
+  int64_t wall_contacts = 0;
+  void add(const StepReport& o);  // this thread's report and another's, as the team's
+};
+
+// One thread's scratch of the pair pass: its touching slots this step.
+struct alignas(64) PairScratch {  // one cache line or more each: no false sharing
+  std::vector<int32_t> touching;
+  int64_t n_rest = 0, n_boundary = 0;
+};
 }
 
 // Per-pair-kind and per-species constants derived from SimulationParams. Pair kind of
@@ -98,6 +116,9 @@ class Simulation {
   // reference_position. Throws std::invalid_argument when dt violates a stability limit and
   // numerics.allow_unstable_dt is false (warnings go to `warnings()` otherwise).
   explicit Simulation(SimulationState state);
+  ~Simulation();
+  Simulation(Simulation&&) noexcept;
+  Simulation& operator=(Simulation&&) noexcept;
 
   // Advances n steps. `omega_on` false keeps the drum at rest (settling). The same bits as n
   // calls of step(); run() is faster with several threads (fewer waits, see advance()).
@@ -146,13 +167,8 @@ class Simulation {
   void rewind_point(bool save);  // state -> rewind_ (save) or back
   [[noreturn]] void report_blowup() const;
   double max_displacement_sq() const;
-  std::pair<int, int> thread_rows() const;  // this OpenMP thread's block of particles
-  std::pair<int, int> rows_of(int t, int team) const;
-  int boundary_row(int first, int last, bool last_thread) const;
-  void publish_shadow(int t, int team);
-  void publish_shadow_all();
-  void record_load(std::pair<int, int> rows, double seconds);
-  void rebalance();
+  // The arrays the boundary rows read from the shadow copies: x, v, w.
+  std::array<const double*, 3> shadow_sources() const;
 
   SimulationState state_;
   DerivedConstants c_;
@@ -161,38 +177,12 @@ class Simulation {
   StepTimings timings_;
   std::vector<std::string> warnings_;
   // Scratch of the pair pass, never part of the state: the pair kind of each slot (species
-  // a + b, set at list builds); per thread, its touching slots this step, and those whose
-  // partner a later thread owns ("cross"), with their force on the row particle and n x F_t.
+  // a + b, set at list builds); per thread, its touching slots this step.
   std::vector<uint8_t> slot_kind_;
-  struct alignas(64) ThreadScratch {  // one cache line or more each: no false sharing
-    std::vector<int32_t> touching;
-    std::vector<int32_t> cross_slot;
-    std::vector<double> cross_value;  // 6 per cross slot
-    int64_t cross_count = 0;
-  };
-  std::vector<ThreadScratch> scratch_;
-  // Per thread: the force evaluation whose cross contacts it has handed over (release/acquire).
-  struct alignas(64) Published {
-    std::atomic<int64_t> epoch{-1};
-  };
-  std::unique_ptr<Published[]> published_;
-  // Per thread: the step it is ready for (its particles moved, shadow copies written), with
-  // its report of the step before, in two slots (a thread is never more than one step ahead).
-  struct alignas(64) Arrival {
-    struct Report {
-      double max_disp_sq = 0.0;  // largest squared displacement since the list build
-      double max_ratio = 0.0;    // overlap / smaller radius, pairs and walls
-      double probe = 0.0;        // 0, or NaN once a value is not finite
-      int64_t pair_contacts = 0;
-      int64_t wall_contacts = 0;
-      void add(const Report& o);  // this thread's report and another's, as the team's
-    };
-    std::atomic<int64_t> epoch{-1};
-    Report report[2];
-  };
-  std::unique_ptr<Arrival[]> arrival_;
-  int sync_size_ = 0;
-  int64_t epoch_ = 0;
+  std::vector<detail::PairScratch> scratch_;
+  // The thread team: blocks, their rebalancing, shadow copies and hand-overs (block_scheduler.h).
+  using Team = detail::BlockScheduler<detail::StepReport, 3>;
+  std::unique_ptr<Team> team_;
   // The state at the start of a region of several steps, to repeat them from after a blow-up.
   struct RewindPoint {
     std::vector<Vec3> position, velocity, omega, force, torque;
@@ -203,11 +193,6 @@ class Simulation {
     double time = 0.0, drum_angle = 0.0, max_disp_sq = 0.0;
     bool drifted = false;
   } rewind_;
-  // reach_[i]: the largest partner index of rows 0 .. i (-1 if none), set at list builds.
-  std::vector<int32_t> reach_;
-  // Copies of x, v, w (same indices) that each thread writes for the particles that boundary
-  // rows read, after it last moved them (publish_shadow); read instead of the originals.
-  std::vector<double> shadow_x_, shadow_v_, shadow_w_;
   // An integrator with half_step_arrays only (integrators.h; predictor_verlet): between the
   // opening kick and the closing one, the velocity arrays
   // hold the predicted v* = v_n + dt a_n (what the forces see) and these the half-step
@@ -217,19 +202,6 @@ class Simulation {
   const detail::PairKernel* kernel_ = nullptr;    // SSE2 or AVX2 (same bits)
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
-  // Prefix sums of the per-particle work estimate (rebuilt with the list), and each thread's
-  // share of it. Every kBalanceInterval steps the shares move towards the measured speed of
-  // each thread. Only the split changes, never the arithmetic or its order.
-  std::vector<int64_t> work_prefix_;
-  std::vector<double> share_;
-  std::map<int, std::vector<double>> kept_shares_;  // by team size, for set_threads()
-  struct alignas(64) ThreadLoad {
-    double busy = 0;  // seconds of work (not waiting) since the last rebalance
-    double work = 0;  // work-estimate units done in them
-  };
-  std::vector<ThreadLoad> load_;
-  static constexpr int kBalanceInterval = 32;
-  int balance_steps_ = 0;
   double max_disp_sq_ = 0;
   bool divider_ = false;
   bool bad_value_ = false;       // a non-finite value appeared in the last step
