@@ -44,7 +44,7 @@ restitution; analytic, no database): the worst-case-over-phase relative errors o
 the error of e averaged over the phases (what a bed of many collisions realises: velocity
 Verlet's error changes sign with the phase and mostly cancels, predictor Verlet's does not).
 
-usage: speed_accuracy.py --reference REF.sqlite DB.sqlite [DB.sqlite ...]
+usage: speed_accuracy.py --reference REF.sqlite [--reference-setting KEY=VALUE ...] DB.sqlite [DB.sqlite ...]
                          [--cost steps|wall] [--step-cost KEY=VALUE=FACTOR ...]
                          [--format table|csv|json] [--long] [--all] [--exclude NAME ...]
 """
@@ -343,18 +343,54 @@ def step_factor(setting, step_costs):
     return f
 
 
-def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="steps", step_costs=None):
+def parse_where(items):
+    """--reference-setting KEY=VALUE items as {key: value text}."""
+    out = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        if not sep or not key or not value:
+            fail(f"--reference-setting {item!r}: expected KEY=VALUE with a canonical parameter key "
+                 "(e.g. numerics.steps_per_contact=20)")
+        out[key] = value
+    return out
+
+
+def same_value(text, wanted):
+    """A run's parameter text equals a wanted value: as numbers where both are numbers (20 = 20.0)."""
+    if text == wanted:
+        return True
+    try:
+        return float(text) == float(wanted)
+    except (TypeError, ValueError):
+        return False
+
+
+def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="steps", step_costs=None,
+            reference_where=None):
     """reference_path: one results.sqlite or a list of them, together holding one setting (the
-    reference, its replicas split over several studies)."""
+    reference, its replicas split over several studies). reference_where {key: value}: the
+    reference is the runs of those databases with these parameter values (a database that holds
+    several settings, e.g. a confirmation study of a setting beside the one it replaces); the
+    other runs of those databases are compared with it like any other."""
     if cost_basis not in ("steps", "wall"):
         fail(f"--cost {cost_basis!r}: expected steps or wall")
     step_costs = step_costs or {}
     reference_paths = [reference_path] if isinstance(reference_path, str) else list(reference_path)
     ref_runs = []
+    where = reference_where or {}
     for path in reference_paths:
         runs = load_runs(path, include_all)
         if not runs:
             fail(f"no finished runs in the reference database {path}")
+        if where:
+            for key in where:
+                if key not in runs[0]["params"]:
+                    fail(f"--reference-setting {key}={where[key]}: {key} is not a parameter of the runs in {path} "
+                         "(give a canonical key, as in a run's params.txt)")
+            runs = [r for r in runs if all(same_value(r["params"].get(k), v) for k, v in where.items())]
+            if not runs:
+                fail(f"no finished runs in the reference database {path} with "
+                     f"{', '.join(f'{k} = {v}' for k, v in where.items())}")
         ref_runs += runs
     ref_ids = {setting_id(r["setting"]) for r in ref_runs}
     if len(ref_ids) != 1:
@@ -370,7 +406,7 @@ def analyse(reference_path, paths, include_all=False, exclude=(), cost_basis="st
             ref_keys.add(r["key"])
             seen_keys.add(r["key"])
             by_setting.setdefault(setting_id(r["setting"]), []).append(r)
-    for path in [p for p in paths if p not in reference_paths]:
+    for path in [p for p in paths if where or p not in reference_paths]:
         for r in load_runs(path, include_all):
             if r["key"] in seen_keys:
                 continue  # the same run in two databases (a shared grid point)
@@ -465,6 +501,10 @@ def main(argv=None):
     ap.add_argument("databases", nargs="+", help="results.sqlite of the studies to compare")
     ap.add_argument("--reference", required=True, action="append",
                     help="results.sqlite whose one setting is the reference; repeat it for replicas split over studies")
+    ap.add_argument("--reference-setting", action="append", default=[], metavar="KEY=VALUE",
+                    help="the reference is the runs of the --reference databases with this parameter value "
+                         "(canonical key, e.g. numerics.steps_per_contact=20); their other runs are compared; "
+                         "repeatable")
     ap.add_argument("--format", default="table", choices=["table", "csv", "json"])
     ap.add_argument("--long", action="store_true", help="one row per setting, metric and ratio (csv, table)")
     ap.add_argument("--all", action="store_true", help="also the numerics' diagnostics (max_overlap, contacts)")
@@ -476,7 +516,7 @@ def main(argv=None):
     ap.add_argument("--out", help="write here instead of stdout")
     args = ap.parse_args(argv)
     result = analyse(args.reference, args.databases, args.all, set(args.exclude), args.cost,
-                     parse_step_costs(args.step_cost))
+                     parse_step_costs(args.step_cost), parse_where(args.reference_setting))
     out = io.StringIO()
     if args.format == "json":
         json.dump(result, out, indent=1, default=lambda x: None)

@@ -68,6 +68,19 @@ expect "and the settings graded against it" '^numerics.steps_per_contact=10,0.1,
 run 1 "$py" "$scripts/speed_accuracy.py" --reference "$ref" --reference "$steps" "$steps"   # two settings: not one reference
 run 1 "$py" "$scripts/speed_accuracy.py" --reference "$work/missing.sqlite" "$steps"
 run 1 "$py" "$scripts/speed_accuracy.py" --reference "$steps" "$ref"   # three settings: not a reference
+# A reference picked out of a database of several settings (a confirmation study of a setting beside
+# the one it replaces): N = 20 is the reference, its own database's N = 5 and N = 10 are graded
+# against it (cost relative to N = 20's steps), and the separate reference database too.
+run 0 "$py" "$scripts/speed_accuracy.py" --reference "$steps" --reference-setting numerics.steps_per_contact=20 \
+    "$steps" "$ref" --format csv --out "$work/picked.csv"
+expect "--reference-setting: N = 20 is the reference, cost 1" '^reference,1,steps,3,0,True' "$work/picked.csv"
+expect "--reference-setting: N = 10 at half its steps" '^numerics.steps_per_contact=10,0.5,steps,3,' "$work/picked.csv"
+expect "--reference-setting: N = 100 (the other database) graded against N = 20" '^numerics.steps_per_contact=100,5,steps,3,' "$work/picked.csv"
+if [ "$(grep -c '^numerics.steps_per_contact=20,' "$work/picked.csv")" -ne 0 ]; then
+  echo "FAIL: the picked reference is also listed as a setting"; fail=1; else echo "ok: the reference is listed once"; fi
+run 1 "$py" "$scripts/speed_accuracy.py" --reference "$steps" --reference-setting numerics.steps_per_contact=7 "$steps"
+run 1 "$py" "$scripts/speed_accuracy.py" --reference "$steps" --reference-setting no.such_key=1 "$steps"
+run 1 "$py" "$scripts/speed_accuracy.py" --reference "$steps" --reference-setting numerics.steps_per_contact "$steps"
 run 1 "$py" "$scripts/plot_speed_accuracy.py" --reference "$ref" "$ref" --out "$work/x.png"  # nothing to chart
 [ -e "$work/x.png" ] && { echo "FAIL: a failed script wrote x.png"; fail=1; }
 exit $fail
