@@ -3,6 +3,7 @@ add_library(segwave_engine
   snapshot.cpp
   shared_fs.cpp
   params.cpp
+  param_table.cpp
   state.cpp
   neighbor.cpp
   simulation.cpp

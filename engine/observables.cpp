@@ -14,6 +14,7 @@
 
 #include "hash.h"
 #include "number_text.h"
+#include "param_table.h"
 #include "rng.h"
 
 namespace segwave {
@@ -186,15 +187,10 @@ double largest_radius(const SimulationState& s) {
 }  // namespace
 
 void validate_observe(const ObservationSettings& o) {
-  const auto fail = [](const std::string& key, const std::string& value, const char* allowed) {
-    throw std::invalid_argument(key + " = " + value + ": " + allowed);
-  };
-  if (o.segregation.shuffles < 2 || o.segregation.shuffles > 10000)
-    fail("observe.segregation.shuffles", std::to_string(o.segregation.shuffles), "must be in [2, 10000]");
-  if (!(std::isfinite(o.front.margin) && o.front.margin >= 0.0))
-    fail("observe.front.margin", number(o.front.margin), "must be >= 0 [floor spreads]");
-  if (!(o.front.min_excess >= 0.0 && o.front.min_excess < 1.0))
-    fail("observe.front.min_excess", number(o.front.min_excess), "must be in [0, 1)");
+  SimulationParams p;
+  p.observe = o;
+  for (const char* key : {"observe.segregation.shuffles", "observe.front.margin", "observe.front.min_excess"})
+    check_param(*find_param(key), p);
 }
 
 uint64_t floor_seed(uint64_t run_seed, int64_t step, int slice) {

@@ -113,8 +113,9 @@ FlowingLayer flowing_layer(const SimulationState& s, double drum_radius, double 
 // high cap, each interpolated between bin centres. NaN unless both species are present.
 double interface_width(const SimulationState& s, double drum_length);
 
-// Throws std::invalid_argument naming the key and the allowed range for the analysis settings
-// that validate() in engine/simulation.cpp leaves to the observables (shuffles, margin, min_excess).
+// The ranges of the parameter table (param_table.h) of the analysis settings that `study observe`
+// does not check itself (shuffles, margin, min_excess); validate() checks them with every other.
+// Throws ParamError (a std::invalid_argument) naming the key, the value and the allowed range.
 void validate_observe(const ObservationSettings& o);
 
 }  // namespace segwave

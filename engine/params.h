@@ -7,6 +7,7 @@
 #include <numbers>
 #include <string>
 #include <variant>
+#include <vector>
 
 #include "integrators.h"
 
@@ -115,12 +116,17 @@ struct SimulationParams {
   ObservationSettings observe;
 };
 
+// The small species' density as `ratio` times the large one's (the density ratio of the paper's
+// sweep, rho_small / rho_large): the one place that rule is written.
+void set_density_ratio(SimulationParams& p, double ratio);
+
 // One parameter's value as a sweep axis carries it (study/sweep.h, the database's axes column):
 // a number, a flag, or a name (numerics.integrator, contact.wall_friction).
 using AxisValue = std::variant<double, bool, std::string>;
 
 // Canonical "key = value" text (sorted keys, 17 significant digits): identical for equal
-// parameters however they were written. `threads` is excluded: it never changes results.
+// parameters however they were written. One line per entry of the parameter table
+// (param_table.h) but `numerics.threads`, which never changes results.
 std::string canonical_text(const SimulationParams& p);
 // Inverse of canonical_text: parses its "key = value" lines back into parameters, bit for bit
 // (17 significant digits round-trip every double). Throws std::invalid_argument on a missing,
@@ -135,6 +141,8 @@ Integrator integrator_from_name(const std::string& name);
 // The allowed names, quoted, comma-separated: "\"velocity_verlet\", \"predictor_verlet\"".
 std::string integrator_names();
 const char* wall_friction_name(WallFriction law);
+// Every wall friction law, in the order of the enum.
+std::vector<WallFriction> all_wall_frictions();
 // Throws std::invalid_argument listing the allowed names.
 WallFriction wall_friction_from_name(const std::string& name);
 

@@ -33,78 +33,10 @@ std::string fmt(double v) {
   return buf;
 }
 
-void require(bool ok, const std::string& key, double value, const std::string& allowed) {
-  if (!ok) throw std::invalid_argument(key + " = " + fmt(value) + ": " + allowed);
-}
-
-
 }  // namespace
 
-void validate(const SimulationParams& p) {
-  const auto finite_pos = [](double v) { return std::isfinite(v) && v > 0.0; };
-  require(finite_pos(p.drum.radius), "drum.radius", p.drum.radius, "must be > 0 [m]");
-  require(finite_pos(p.drum.length), "drum.length", p.drum.length, "must be > 0 [m]");
-  require(std::isfinite(p.drum.omega) && std::abs(p.drum.omega) <= 1e3, "drum.omega", p.drum.omega,
-          "must be finite, |omega| <= 1000 [rad/s]");
-  require(std::isfinite(p.drum.gravity) && p.drum.gravity >= 0.0, "drum.gravity", p.drum.gravity,
-          "must be >= 0 [m/s^2]");
-  require(finite_pos(p.contact.k_n), "contact.k_n", p.contact.k_n, "must be > 0 [N/m]");
-  require(p.contact.restitution_pp > 0.0 && p.contact.restitution_pp <= 1.0, "contact.restitution_pp",
-          p.contact.restitution_pp, "must be in (0, 1]");
-  require(p.contact.restitution_pw > 0.0 && p.contact.restitution_pw <= 1.0, "contact.restitution_pw",
-          p.contact.restitution_pw, "must be in (0, 1]");
-  require(std::isfinite(p.contact.mu_pp) && p.contact.mu_pp >= 0.0, "contact.mu_pp", p.contact.mu_pp,
-          "must be >= 0");
-  require(std::isfinite(p.contact.mu_pw) && p.contact.mu_pw >= 0.0, "contact.mu_pw", p.contact.mu_pw,
-          "must be >= 0");
-  require(finite_pos(p.contact.k_s_ratio), "contact.k_s_ratio", p.contact.k_s_ratio, "must be > 0");
-  require(std::isfinite(p.contact.gamma_s_ratio) && p.contact.gamma_s_ratio >= 0.0, "contact.gamma_s_ratio",
-          p.contact.gamma_s_ratio, "must be >= 0");
-  require(std::isfinite(p.numerics.dt) && p.numerics.dt >= 0.0, "numerics.dt", p.numerics.dt,
-          "must be >= 0 [s] (0 = from steps_per_contact)");
-  require(p.numerics.dt > 0.0 || (std::isfinite(p.numerics.steps_per_contact) && p.numerics.steps_per_contact >= 1.0),
-          "numerics.steps_per_contact", p.numerics.steps_per_contact, "must be >= 1");
-  require(finite_pos(p.numerics.stiffness_scale), "numerics.stiffness_scale", p.numerics.stiffness_scale,
-          "must be > 0");
-  require(std::isfinite(p.numerics.skin) && p.numerics.skin >= 0.0, "numerics.skin", p.numerics.skin,
-          "must be >= 0 [m] (0 = 0.1 * smallest diameter)");
-  require(p.numerics.blowup_overlap_fraction > 0.0 && p.numerics.blowup_overlap_fraction <= 1.0,
-          "numerics.blowup_overlap_fraction", p.numerics.blowup_overlap_fraction, "must be in (0, 1]");
-  require(p.numerics.threads >= 0 && p.numerics.threads <= 1024, "numerics.threads", p.numerics.threads,
-          "must be in [0, 1024] (0 = OpenMP default)");
-  for (int s = 0; s < kNumSpecies; ++s) {
-    const std::string base = std::string("scene.") + kSpeciesName[s] + ".";
-    const SpeciesParams& sp = p.scene.species[s];
-    require(finite_pos(sp.diameter), base + "diameter", sp.diameter, "must be > 0 [m]");
-    require(sp.diameter < p.drum.radius && sp.diameter < 0.5 * p.drum.length, base + "diameter", sp.diameter,
-            "must be smaller than drum.radius and drum.length / 2");
-    require(finite_pos(sp.density), base + "density", sp.density, "must be > 0 [kg/m^3]");
-  }
-  require(p.scene.n_small >= 0, "scene.n_small", static_cast<double>(p.scene.n_small), "must be >= 0");
-  require(p.scene.n_large >= 0, "scene.n_large", static_cast<double>(p.scene.n_large), "must be >= 0");
-  require(p.scene.n_total >= 0, "scene.n_total", static_cast<double>(p.scene.n_total), "must be >= 0");
-  require(p.scene.fill_fraction > 0.0 && p.scene.fill_fraction < 1.0, "scene.fill_fraction",
-          p.scene.fill_fraction, "must be in (0, 1)");
-  require(p.scene.solid_fraction > 0.0 && p.scene.solid_fraction <= 0.74, "scene.solid_fraction",
-          p.scene.solid_fraction, "must be in (0, 0.74]");
-  require(finite_pos(p.scene.settle_speed_fraction), "scene.settle_speed_fraction", p.scene.settle_speed_fraction,
-          "must be > 0 (a fraction of sqrt(g d_small))");
-  require(finite_pos(p.scene.settle_max_time), "scene.settle_max_time", p.scene.settle_max_time,
-          "must be > 0 [s]");
-  const ObservationSettings& o = p.observe;
-  require(finite_pos(o.sample_interval), "observe.sample_interval", o.sample_interval, "must be > 0 [s]");
-  require(finite_pos(o.segregation.slice_width) && o.segregation.slice_width <= p.drum.length,
-          "observe.segregation.slice_width", o.segregation.slice_width, "must be in (0, drum.length] [m]");
-  require(o.segregation.rings >= 1 && o.segregation.rings <= 1000, "observe.segregation.rings", o.segregation.rings,
-          "must be in [1, 1000]");
-  require(o.segregation.min_species_count >= 1, "observe.segregation.min_species_count",
-          o.segregation.min_species_count, "must be >= 1");
-  require(o.front.threshold > 0.0 && o.front.threshold < 1.0, "observe.front.threshold", o.front.threshold,
-          "must be in (0, 1)");
-  require(o.front.penetration_fraction > 0.0 && o.front.penetration_fraction < 1.0,
-          "observe.front.penetration_fraction", o.front.penetration_fraction, "must be in (0, 1)");
-  validate_observe(o);
-}
+// validate() is in param_table.cpp: the ranges of the parameter table and the rules between
+// parameters.
 
 DerivedConstants derive_constants(const SimulationParams& p, const bool present[kNumSpecies]) {
   DerivedConstants c;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "neighbor.h"
+#include "param_table.h"  // validate()
 #include "state.h"
 
 namespace segwave {
@@ -51,8 +52,6 @@ struct DerivedConstants {
   double damping_weight = 1.0;
 };
 
-// Throws std::invalid_argument naming the parameter, its value and the allowed range.
-void validate(const SimulationParams& p);
 // Constants for the species present (counts > 0 in `present`). dt resolved from
 // steps_per_contact when numerics.dt == 0.
 DerivedConstants derive_constants(const SimulationParams& p, const bool present[kNumSpecies]);

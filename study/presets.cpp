@@ -13,7 +13,7 @@ SimulationParams preset_params(const std::string& name, double ratio) {
   } else if (name != "paper") {
     throw std::invalid_argument("--preset = \"" + name + "\": allowed values are \"paper\", \"demo\"");
   }
-  p.scene.species[kSmall].density = ratio * p.scene.species[kLarge].density;
+  set_density_ratio(p, ratio);
   return p;
 }
 

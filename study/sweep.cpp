@@ -19,6 +19,7 @@
 #include <sstream>
 
 #include "number_text.h"
+#include "param_table.h"
 #include "scene.h"
 #include "simulation.h"
 
@@ -29,89 +30,122 @@ namespace {
 namespace fs = std::filesystem;
 
 // ---------------------------------------------------------------------------------------------
-// The schema: every key a sweep file accepts, with its canonical parameter key (engine/params.cpp)
-// where it is a parameter of the run, its TOML type and what is allowed.
+// The schema: every key a sweep file accepts. The run parameters come from the engine's
+// parameter table (engine/param_table.h) under their sweep-file names (kFileNames); the study
+// and run settings that are not part of a run's parameters are listed here (kSettings).
 
-enum class Kind { real, int32, int64, uint64, boolean, integrator, wall_friction, string, sweep, real_list };
+enum class Kind { real, int32, int64, uint64, boolean, name, string, sweep, real_list };
 
 struct KeySpec {
-  const char* path;       // dotted key in the sweep file
-  const char* canonical;  // canonical parameter key; "" for a study or run setting
-  Kind kind;
-  const char* allowed;  // what is allowed, with the unit
+  std::string path;                 // dotted key in the sweep file
+  const ParamSpec* param = nullptr; // the run parameter it sets; null for a study or run setting
+  const char* canonical = "";       // param's canonical key; "" for a setting
+  Kind kind = Kind::real;
+  std::string allowed;  // what is allowed, with the unit
 };
 
 constexpr const char* kTables[] = {"study", "drum", "particles", "contact", "numerics", "run", "analysis", "sweep"};
 
-// Ranges of the parameters are checked by the engine's validate(); these texts repeat them for
-// messages about wrong types. Settings (canonical "") are range-checked here.
-const KeySpec kKeys[] = {
-    {"study.name", "", Kind::string, "a non-empty name without '/' (default: the sweep file's name without extension)"},
-    {"study.output", "", Kind::string,
-     "a directory, relative to the sweep file's directory (default: \"<name>-results\")"},
-    {"study.jobs", "", Kind::int32, "an integer in [1, 1024]"},
-    {"study.threads", "", Kind::int32, "an integer in [0, 1024] (0 = OpenMP default)"},
-    {"drum.radius", "drum.radius", Kind::real, "a number > 0 [m]"},
-    {"drum.length", "drum.length", Kind::real, "a number > 0 [m]"},
-    {"drum.omega", "drum.omega", Kind::real, "a number with |omega| <= 1000 [rad/s]"},
-    {"drum.gravity", "drum.gravity", Kind::real, "a number >= 0 [m/s^2]"},
-    {"particles.small_diameter", "scene.small.diameter", Kind::real,
-     "a number > 0, < drum.radius and < drum.length / 2 [m]"},
-    {"particles.large_diameter", "scene.large.diameter", Kind::real,
-     "a number > 0, < drum.radius and < drum.length / 2 [m]"},
-    {"particles.large_density", "scene.large.density", Kind::real, "a number > 0 [kg/m^3]"},
-    {"particles.n_total", "scene.n_total", Kind::int64, "an integer >= 0 (0 = from fill_fraction)"},
-    {"particles.n_small", "scene.n_small", Kind::int64, "an integer >= 0"},
-    {"particles.n_large", "scene.n_large", Kind::int64, "an integer >= 0"},
-    {"particles.fill_fraction", "scene.fill_fraction", Kind::real, "a number in (0, 1)"},
-    {"particles.solid_fraction", "scene.solid_fraction", Kind::real, "a number in (0, 0.74]"},
-    {"particles.seed", "scene.seed", Kind::uint64, "an integer >= 0"},
-    {"particles.settle_speed_fraction", "scene.settle_speed_fraction", Kind::real,
-     "a number > 0 (of sqrt(g small_diameter))"},
-    {"particles.settle_max_time", "scene.settle_max_time", Kind::real, "a number > 0 [s]"},
-    {"contact.k_n", "contact.k_n", Kind::real, "a number > 0 [N/m]"},
-    {"contact.restitution_pp", "contact.restitution_pp", Kind::real, "a number in (0, 1]"},
-    {"contact.restitution_pw", "contact.restitution_pw", Kind::real, "a number in (0, 1]"},
-    {"contact.mu_pp", "contact.mu_pp", Kind::real, "a number >= 0"},
-    {"contact.mu_pw", "contact.mu_pw", Kind::real, "a number >= 0"},
-    {"contact.k_s_ratio", "contact.k_s_ratio", Kind::real, "a number > 0"},
-    {"contact.gamma_s_ratio", "contact.gamma_s_ratio", Kind::real, "a number >= 0"},
-    {"contact.clip_attraction", "contact.clip_attraction", Kind::boolean, "true or false"},
-    {"contact.wall_friction", "contact.wall_friction", Kind::wall_friction, "\"spring\" or \"viscous\""},
-    {"contact.rotation", "contact.rotation", Kind::boolean, "true or false"},
-    {"numerics.dt", "numerics.dt", Kind::real, "a number >= 0 [s] (0 = t_c,min / steps_per_contact)"},
-    {"numerics.steps_per_contact", "numerics.steps_per_contact", Kind::real, "a number >= 1"},
-    {"numerics.stiffness_scale", "numerics.stiffness_scale", Kind::real, "a number > 0"},
-    {"numerics.integrator", "numerics.integrator", Kind::integrator, "\"velocity_verlet\" or \"predictor_verlet\""},
-    {"numerics.skin", "numerics.skin", Kind::real, "a number >= 0 [m] (0 = 0.1 * smallest diameter)"},
-    {"numerics.allow_unstable_dt", "numerics.allow_unstable_dt", Kind::boolean, "true or false"},
-    {"numerics.blowup_overlap_fraction", "numerics.blowup_overlap_fraction", Kind::real, "a number in (0, 1]"},
-    {"run.duration", "", Kind::real, "a number > 0 [s]"},
-    {"run.sample_interval", "observe.sample_interval", Kind::real, "a number > 0 [s]"},
-    {"run.checkpoint_interval", "", Kind::real, "a number >= 0 [s] (0 = off)"},
-    {"run.checkpoint_wall", "", Kind::real, "a number >= 0 [s] (0 = off)"},
-    {"run.keep", "", Kind::int32, "an integer in [1, 1000]"},
-    {"run.plateau_start", "", Kind::real, "a number in [0, plateau_end) [s]"},
-    {"run.plateau_end", "", Kind::real, "a number in (plateau_start, duration] [s]"},
-    {"run.snapshot_interval", "", Kind::real, "a number >= 0 [s] (0 = off)"},
-    {"run.snapshot_times", "", Kind::real_list, "a list of times in [0, run.duration] [s], e.g. [1.3, 10.3, 30.5]"},
-    {"run.snapshot_ratios", "", Kind::real_list,
+struct SettingKey {
+  const char* path;
+  Kind kind;
+  const char* allowed;
+};
+// Settings are range-checked here (read_study, read_run_settings, read_ratios, read_replicas).
+constexpr SettingKey kSettings[] = {
+    {"study.name", Kind::string, "a non-empty name without '/' (default: the sweep file's name without extension)"},
+    {"study.output", Kind::string, "a directory, relative to the sweep file's directory (default: \"<name>-results\")"},
+    {"study.jobs", Kind::int32, "an integer in [1, 1024]"},
+    {"study.threads", Kind::int32, "an integer in [0, 1024] (0 = OpenMP default)"},
+    {"run.duration", Kind::real, "a number > 0 [s]"},
+    {"run.checkpoint_interval", Kind::real, "a number >= 0 [s] (0 = off)"},
+    {"run.checkpoint_wall", Kind::real, "a number >= 0 [s] (0 = off)"},
+    {"run.keep", Kind::int32, "an integer in [1, 1000]"},
+    {"run.plateau_start", Kind::real, "a number in [0, plateau_end) [s]"},
+    {"run.plateau_end", Kind::real, "a number in (plateau_start, duration] [s]"},
+    {"run.snapshot_interval", Kind::real, "a number >= 0 [s] (0 = off)"},
+    {"run.snapshot_times", Kind::real_list, "a list of times in [0, run.duration] [s], e.g. [1.3, 10.3, 30.5]"},
+    {"run.snapshot_ratios", Kind::real_list,
      "a list of density ratios of this sweep, e.g. [0.5] (default: every run writes the snapshots)"},
-    {"analysis.slice_width", "observe.segregation.slice_width", Kind::real, "a number in (0, drum.length] [m]"},
-    {"analysis.rings", "observe.segregation.rings", Kind::int32, "an integer in [1, 1000]"},
-    {"analysis.min_species_count", "observe.segregation.min_species_count", Kind::int32, "an integer >= 1"},
-    {"analysis.shuffles", "observe.segregation.shuffles", Kind::int32, "an integer in [2, 10000]"},
-    {"analysis.front_margin", "observe.front.margin", Kind::real, "a number >= 0 [floor spreads]"},
-    {"analysis.front_min_excess", "observe.front.min_excess", Kind::real, "a number in [0, 1)"},
-    {"analysis.front_threshold", "observe.front.threshold", Kind::real, "a number in (0, 1)"},
-    {"analysis.penetration_fraction", "observe.front.penetration_fraction", Kind::real, "a number in (0, 1)"},
-    {"sweep.density_ratio", "", Kind::sweep,
+    {"sweep.density_ratio", Kind::sweep,
      "a list of numbers > 0 (e.g. [0.5, 2]), { start = , stop = , step = } or { start = , stop = , count = }"},
-    {"sweep.replicas", "", Kind::sweep, "an integer in [1, 10000]"},
-    {"sweep.axes", "", Kind::sweep,
+    {"sweep.replicas", Kind::sweep, "an integer in [1, 10000]"},
+    {"sweep.axes", Kind::sweep,
      "a table of \"parameter\" = [values] (e.g. \"numerics.stiffness_scale\" = [0.5, 1], "
      "\"numerics.integrator\" = [\"velocity_verlet\", \"predictor_verlet\"], \"contact.rotation\" = [true, false])"},
 };
+
+// The sweep-file name of each run parameter (docs/sweep-files.md, "[sweep.axes]"): a file groups
+// what a person sets together ([particles], [analysis]), so some names differ from the engine's.
+// The first entry that matches wins: a whole key, or a prefix (ending in '.') replaced; a key
+// that none matches keeps its name (drum.*, contact.*, numerics.*). "" = not a sweep-file key.
+struct FileName {
+  const char* canonical;
+  const char* file;
+};
+constexpr FileName kFileNames[] = {
+    {"scene.small.density", ""},  // sweep.density_ratio * particles.large_density
+    {"numerics.threads", ""},     // [study] threads: never changes results
+    {"scene.small.diameter", "particles.small_diameter"},
+    {"scene.large.diameter", "particles.large_diameter"},
+    {"scene.large.density", "particles.large_density"},
+    {"observe.sample_interval", "run.sample_interval"},
+    {"observe.front.penetration_fraction", "analysis.penetration_fraction"},
+    {"scene.", "particles."},
+    {"observe.segregation.", "analysis."},
+    {"observe.front.", "analysis.front_"},
+};
+// How a message names the one parameter without a sweep-file key that the file decides.
+constexpr const char* kSmallDensityName = "the small density (sweep.density_ratio * particles.large_density)";
+
+std::string file_name_of(std::string_view canonical) {
+  for (const FileName& f : kFileNames) {
+    const std::string_view from = f.canonical;
+    if (from.ends_with('.') ? canonical.starts_with(from) : canonical == from)
+      return std::string(f.file) + (from.ends_with('.') ? std::string(canonical.substr(from.size())) : "");
+  }
+  return std::string(canonical);
+}
+
+Kind kind_of(const ParamSpec& p) {
+  switch (param_type(p)) {
+    case ParamType::real: return Kind::real;
+    case ParamType::int32: return Kind::int32;
+    case ParamType::int64: return Kind::int64;
+    case ParamType::uint64: return Kind::uint64;
+    case ParamType::boolean: return Kind::boolean;
+    case ParamType::name: return Kind::name;
+  }
+  return Kind::real;
+}
+
+// "a number > 0 [m]", "an integer in [1, 1000]", "true or false": from the parameter's range.
+std::string allowed_of(const ParamSpec& p) {
+  const Kind kind = kind_of(p);
+  std::string out = kind == Kind::real ? "a number " : kind == Kind::boolean || kind == Kind::name ? "" : "an integer ";
+  out += param_range_text(p);
+  if (*p.unit) out += std::string(" [") + p.unit + "]";
+  if (p.range.note) out += std::string(" (") + p.range.note + ")";
+  return out;
+}
+
+// Every key, by table (kTables' order): its settings, then its run parameters in the engine's order.
+const std::vector<KeySpec>& all_keys() {
+  static const std::vector<KeySpec> keys = [] {
+    std::vector<KeySpec> out;
+    for (const char* table : kTables) {
+      const std::string prefix = std::string(table) + ".";
+      for (const SettingKey& s : kSettings)
+        if (std::string_view(s.path).starts_with(prefix)) out.push_back({s.path, nullptr, "", s.kind, s.allowed});
+      for (const ParamSpec& p : param_table()) {
+        const std::string path = file_name_of(p.key);
+        if (path.starts_with(prefix)) out.push_back({path, &p, p.key, kind_of(p), allowed_of(p)});
+      }
+    }
+    return out;
+  }();
+  return keys;
+}
 
 constexpr int kMaxReplicas = 10000;
 constexpr std::size_t kMaxValuesPerAxis = 10000;
@@ -120,14 +154,14 @@ constexpr double kMaxRunSteps = 1e12;
 constexpr std::size_t kMaxReportedErrors = 20;
 
 const KeySpec* find_key(std::string_view path) {
-  for (const KeySpec& k : kKeys)
+  for (const KeySpec& k : all_keys())
     if (path == k.path) return &k;
   return nullptr;
 }
 
 const KeySpec* find_canonical(std::string_view canonical) {
-  for (const KeySpec& k : kKeys)
-    if (*k.canonical && canonical == k.canonical) return &k;
+  for (const KeySpec& k : all_keys())
+    if (k.param && canonical == k.canonical) return &k;
   return nullptr;
 }
 
@@ -284,23 +318,16 @@ std::optional<std::string> moved_key_hint(std::string_view path) {
 }
 
 // "" when `name` is an allowed value of a name-valued parameter, else what is wrong with it.
-std::string name_problem(Kind kind, const std::string& name) {
-  try {
-    if (kind == Kind::integrator)
-      integrator_from_name(name);
-    else
-      wall_friction_from_name(name);
-  } catch (const std::invalid_argument&) {
-    if (kind == Kind::integrator && name == "symplectic_euler")
-      return "retired: it produced velocity Verlet's trajectory under another name (the leapfrog identity, "
-             "docs/physics.md)";
-    return kind == Kind::integrator ? "unknown integrator" : "unknown wall friction law";
-  }
-  return "";
+std::string name_problem(const ParamSpec& param, const std::string& name) {
+  const std::vector<std::string> names = param_names(param);
+  if (std::find(names.begin(), names.end(), name) != names.end()) return "";
+  if (std::string_view(param.key) == "numerics.integrator" && name == "symplectic_euler")
+    return "retired: it produced velocity Verlet's trajectory under another name (the leapfrog identity, "
+           "docs/physics.md)";
+  return std::string("unknown ") + param_name_kind(param);
 }
 
 bool is_numeric(Kind kind) { return kind == Kind::real || kind == Kind::int32 || kind == Kind::int64; }
-bool is_name(Kind kind) { return kind == Kind::integrator || kind == Kind::wall_friction; }
 
 // An axis value as it appears in messages: 0.5, true, "predictor_verlet".
 std::string show(const AxisValue& v) {
@@ -327,6 +354,7 @@ using AxisValues = std::vector<std::pair<std::string, AxisValue>>;  // one run's
 struct Axis {
   std::string canonical;  // canonical parameter key
   std::string written;    // the key as written in the file
+  const ParamSpec* param = nullptr;
   Kind kind = Kind::real;
   std::vector<AxisValue> values;  // sorted: numbers ascending, false before true, names alphabetically
   Place where;                    // the axis key
@@ -388,11 +416,11 @@ class Loader {
   void read_run_settings(Sweep& s) const;
   std::vector<double> read_ratios();
   int read_replicas() const;
-  std::map<std::string, std::string> base_parameters() const;
+  SimulationParams base_parameters() const;
   void expand(Sweep& s);
   void read_snapshot_ratios(Sweep& s, const std::vector<double>& ratios) const;
   void check_fits(const SimulationParams& p, const AxisValues& axes);
-  [[noreturn]] void fail_validation(const std::string& message, const AxisValues& axes) const;
+  [[noreturn]] void fail_validation(const ParamError& e, const AxisValues& axes) const;
   void check_stability(const SimulationParams& p, const AxisValues& axes) const;
   void check_grid_point(const Sweep& s, const SimulationParams& p, const AxisValues& axes) const;
   Place place_of_canonical(const std::string& canonical, bool& from_axis) const;
@@ -463,7 +491,7 @@ void Loader::unknown_key(Place p, const std::string& path, bool is_table) {
                  " (allowed tables: " + join(tables, ", ") + ")");
     return;
   }
-  for (const KeySpec& k : kKeys) candidates.emplace_back(k.path);
+  for (const KeySpec& k : all_keys()) candidates.emplace_back(k.path);
   const std::string near = nearest(path, candidates);
   std::string allowed;
   if (top_level) {
@@ -472,7 +500,7 @@ void Loader::unknown_key(Place p, const std::string& path, bool is_table) {
     allowed = "every key belongs to one of the tables " + join(tables, ", ");
   } else {
     std::vector<std::string> keys;
-    for (const KeySpec& k : kKeys)
+    for (const KeySpec& k : all_keys())
       if (table_of(k.path) == table) keys.emplace_back(leaf_of(k.path));
     allowed = "keys of [" + std::string(table) + "]: " + join(keys, ", ");
   }
@@ -512,10 +540,9 @@ bool Loader::check_type(const KeySpec& spec, const toml::node& v) {
       return v.is_boolean() ? true : wrong();
     case Kind::string:
       return v.is_string() ? true : wrong();
-    case Kind::integrator:
-    case Kind::wall_friction:
+    case Kind::name:
       if (!v.is_string()) return wrong();
-      if (const std::string why = name_problem(spec.kind, v.as_string()->get()); !why.empty()) {
+      if (const std::string why = name_problem(*spec.param, v.as_string()->get()); !why.empty()) {
         error(p, head + why + "; allowed: " + spec.allowed);
         return false;
       }
@@ -772,7 +799,7 @@ void Loader::add_axis(const std::string& written, const toml::node& values, Plac
       "(docs/sweep-files.md)";
   if (!spec) {
     std::vector<std::string> candidates;
-    for (const KeySpec& k : kKeys)
+    for (const KeySpec& k : all_keys())
       if (*k.canonical && k.kind != Kind::uint64) {
         candidates.emplace_back(k.canonical);
         candidates.emplace_back(k.path);
@@ -815,6 +842,7 @@ void Loader::add_axis(const std::string& written, const toml::node& values, Plac
   Axis axis;
   axis.canonical = canonical;
   axis.written = written;
+  axis.param = spec->param;
   axis.kind = spec->kind;
   axis.where = key_place;
   if (is_numeric(spec->kind)) {
@@ -853,7 +881,7 @@ std::vector<AxisValue> Loader::read_flags_or_names(const std::string& path, cons
       return;
     }
     const std::string name = e.as_string()->get();
-    if (const std::string why = name_problem(spec.kind, name); !why.empty()) {
+    if (const std::string why = name_problem(*spec.param, name); !why.empty()) {
       error(ep, head + why + "; allowed: " + allowed);
       return;
     }
@@ -956,23 +984,6 @@ Place Loader::place_of_canonical(const std::string& canonical, bool& from_axis) 
   return {};
 }
 
-std::string rename_to_file_keys(std::string text) {
-  std::vector<const KeySpec*> specs;
-  for (const KeySpec& k : kKeys)
-    if (*k.canonical && std::string_view(k.canonical) != k.path) specs.push_back(&k);
-  std::sort(specs.begin(), specs.end(),
-            [](const KeySpec* a, const KeySpec* b) { return std::strlen(a->canonical) > std::strlen(b->canonical); });
-  for (const KeySpec* k : specs) {
-    const std::string from = k->canonical;
-    for (std::size_t pos = text.find(from); pos != std::string::npos; pos = text.find(from, pos + std::strlen(k->path)))
-      text.replace(pos, from.size(), k->path);
-  }
-  const std::string small = "scene.small.density";
-  if (const std::size_t pos = text.find(small); pos != std::string::npos)
-    text.replace(pos, small.size(), "the small density (sweep.density_ratio * particles.large_density)");
-  return text;
-}
-
 std::string axes_context(const AxisValues& axes) {
   if (axes.empty()) return "";
   std::vector<std::string> parts;
@@ -980,16 +991,15 @@ std::string axes_context(const AxisValues& axes) {
   return " (in the runs with " + join(parts, ", ") + ")";
 }
 
-// The engine's validate() message "canonical.key = value: must be ..." placed and renamed.
-void Loader::fail_validation(const std::string& message, const AxisValues& axes) const {
-  const std::string canonical = message.substr(0, message.find(" = "));
+// A parameter out of its range (the engine's ParamError): named by its sweep-file key and placed
+// where its value comes from (an axis, the file, or the default).
+void Loader::fail_validation(const ParamError& e, const AxisValues& axes) const {
   bool from_axis = false;
-  const Place p = place_of_canonical(canonical, from_axis);
-  std::string text = message;
-  const std::size_t colon = text.find(": ", text.find(" = "));
-  if (!from_axis && p.line == 0 && colon != std::string::npos && find_canonical(canonical))
-    text.insert(colon, " (the default)");
-  throw SweepError(at(p) + rename_to_file_keys(text) + axes_context(axes));
+  const Place p = place_of_canonical(e.key(), from_axis);
+  const KeySpec* spec = find_canonical(e.key());
+  const std::string name = spec ? spec->path : e.key() == "scene.small.density" ? kSmallDensityName : e.key();
+  const std::string the_default = spec && !from_axis && p.line == 0 ? " (the default)" : "";
+  throw SweepError(at(p) + name + " = " + e.value() + the_default + ": " + e.allowed() + axes_context(axes));
 }
 
 void Loader::check_stability(const SimulationParams& p, const AxisValues& axes) const {
@@ -1040,30 +1050,27 @@ int Loader::read_replicas() const {
   return static_cast<int>(n);
 }
 
-// The defaults overridden by the file's values, as canonical "key -> value text".
-std::map<std::string, std::string> Loader::base_parameters() const {
-  std::map<std::string, std::string> base;
-  std::istringstream in(canonical_text(SimulationParams{}));
-  for (std::string line; std::getline(in, line);) {
-    const std::size_t eq = line.find(" = ");
-    base[line.substr(0, eq)] = line.substr(eq + 3);
-  }
-  for (const auto& [path, setting] : settings_) {
-    const KeySpec* spec = find_key(path);
-    if (!*spec->canonical) continue;
-    const toml::node& v = *setting.node;
-    std::string text;
-    if (spec->kind == Kind::real)
-      text = text17(*number(path));
-    else if (spec->kind == Kind::boolean)
-      text = v.as_boolean()->get() ? "true" : "false";
-    else if (is_name(spec->kind))
-      text = v.as_string()->get();
-    else
-      text = std::to_string(v.as_integer()->get());
-    base.at(spec->canonical) = text;
-  }
-  return base;
+// A TOML value of a key that check_type accepted, as the parameter table takes it.
+ParamValue param_value(const toml::node& v) {
+  if (const auto* i = v.as_integer()) return i->get();
+  if (const auto* f = v.as_floating_point()) return f->get();
+  if (const auto* b = v.as_boolean()) return b->get();
+  return v.as_string()->get();
+}
+
+// An axis value as the parameter table takes it (an integer parameter's values are integral).
+ParamValue param_value(const AxisValue& v) {
+  if (const double* x = std::get_if<double>(&v)) return *x;
+  if (const bool* b = std::get_if<bool>(&v)) return *b;
+  return std::get<std::string>(v);
+}
+
+// The defaults overridden by the file's values.
+SimulationParams Loader::base_parameters() const {
+  SimulationParams p;
+  for (const auto& [path, setting] : settings_)
+    if (const KeySpec* spec = find_key(path); spec->param) set_param(*spec->param, p, param_value(*setting.node));
+  return p;
 }
 
 // Checks of one grid point (ratio and axis values) that the engine's validate() leaves out.
@@ -1151,47 +1158,44 @@ void Loader::expand(Sweep& s) {
   if (n_runs > kMaxRuns)
     fail(has_sweep_table_ ? sweep_table_ : Place{},
          "the sweep expands to " + std::to_string(n_runs) + " runs; allowed: at most " + std::to_string(kMaxRuns));
+  SimulationParams base;
+  try {
+    base = base_parameters();
+  } catch (const std::invalid_argument& e) {
+    throw SweepError(display_ + ": internal error: " + e.what());
+  }
   // Checked before a ratio multiplies it, so that a bad large density is named as such.
-  if (const auto large = number("particles.large_density"); large && !(*large > 0))
-    fail(where("particles.large_density"), "particles.large_density = " + show(*large) + ": must be > 0 [kg/m^3]");
+  try {
+    check_param(*find_param("scene.large.density"), base);
+  } catch (const ParamError& e) {
+    fail_validation(e, {});
+  }
 
-  const std::map<std::string, std::string> base = base_parameters();
   std::vector<Axis> axes = axes_;
   std::sort(axes.begin(), axes.end(), [](const Axis& a, const Axis& b) { return a.canonical < b.canonical; });
   std::set<std::string> keys;
   for (double ratio : ratios) {
     std::vector<std::size_t> index(axes.size(), 0);
     for (bool more = true; more;) {
-      std::map<std::string, std::string> kv = base;
+      SimulationParams params = base;
       AxisValues axis_values;
       for (std::size_t a = 0; a < axes.size(); ++a) {
         const AxisValue& v = axes[a].values[index[a]];
-        std::string text;
-        if (const double* x = std::get_if<double>(&v))
-          text = axes[a].kind == Kind::real ? text17(*x) : std::to_string(static_cast<int64_t>(*x));
-        else if (const bool* flag = std::get_if<bool>(&v))
-          text = *flag ? "true" : "false";
-        else
-          text = std::get<std::string>(v);
-        kv.at(axes[a].canonical) = text;
+        try {
+          set_param(*axes[a].param, params, param_value(v));
+        } catch (const std::invalid_argument& e) {
+          throw SweepError(display_ + ": internal error: " + e.what());
+        }
         axis_values.emplace_back(axes[a].canonical, v);
       }
-      std::string text;
-      for (const auto& [k, v] : kv) text += k + " = " + v + "\n";
-      SimulationParams params;
-      try {
-        params = params_from_canonical_text(text);
-      } catch (const std::invalid_argument& e) {
-        throw SweepError(display_ + ": internal error: " + e.what());
-      }
-      params.scene.species[kSmall].density = ratio * params.scene.species[kLarge].density;
+      set_density_ratio(params, ratio);
       const uint64_t base_seed = params.scene.seed;  // <= 2^63 - 1 (a TOML integer): no overflow
       for (int r = 0; r < replicas; ++r) {
         params.scene.seed = base_seed + static_cast<uint64_t>(r);
         try {
           validate(params);
-        } catch (const std::invalid_argument& e) {
-          fail_validation(e.what(), axis_values);
+        } catch (const ParamError& e) {
+          fail_validation(e, axis_values);
         }
         if (r == 0) {
           check_grid_point(s, params, axis_values);
@@ -1287,7 +1291,7 @@ Sweep load_sweep(const std::filesystem::path& file) { return Loader(file).load()
 
 std::vector<std::string> sweep_file_keys() {
   std::vector<std::string> keys;
-  for (const KeySpec& k : kKeys) keys.emplace_back(k.path);
+  for (const KeySpec& k : all_keys()) keys.push_back(k.path);
   return keys;
 }
 

@@ -61,8 +61,8 @@ class SweepError : public std::runtime_error {
 // Reads, validates and expands a sweep file; touches nothing on disk. Throws SweepError.
 Sweep load_sweep(const std::filesystem::path& file);
 
-// Every dotted key a sweep file accepts outside [sweep.axes] (e.g. "drum.radius"), in the order
-// of docs/sweep-files.md.
+// Every dotted key a sweep file accepts outside [sweep.axes] (e.g. "drum.radius"), by table in
+// the order of docs/sweep-files.md: a table's settings, then its run parameters.
 std::vector<std::string> sweep_file_keys();
 
 }  // namespace segwave
