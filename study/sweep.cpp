@@ -1289,6 +1289,31 @@ Sweep Loader::load() {
 
 Sweep load_sweep(const std::filesystem::path& file) { return Loader(file).load(); }
 
+std::vector<ParameterDocRow> parameter_doc_rows() {
+  std::vector<ParameterDocRow> rows;
+  const SimulationParams defaults;
+  for (const KeySpec& k : all_keys()) {
+    if (!k.param) continue;
+    const ParamSpec& p = *k.param;
+    const std::size_t dot = k.path.find('.');
+    std::string default_text = param_shown(p, defaults), allowed;
+    if (k.kind == Kind::name) {
+      default_text = "`\"" + default_text + "\"`";
+      for (const std::string& name : param_names(p))
+        allowed += std::string(allowed.empty() ? "" : " or ") + "`\"" + name + "\"`";
+    } else {
+      allowed = (is_numeric(k.kind) || k.kind == Kind::uint64) && k.kind != Kind::real ? "integer " : "";
+      allowed += param_range_text(p);
+    }
+    if (p.range.note) allowed += std::string(" (") + p.range.note + ")";
+    std::string cells = "|";
+    for (const std::string& cell : {"`" + k.path.substr(dot + 1) + "`", default_text, std::string(p.unit), allowed})
+      cells += cell.empty() ? " |" : " " + cell + " |";
+    rows.push_back({k.path.substr(0, dot), k.path.substr(dot + 1), cells});
+  }
+  return rows;
+}
+
 std::vector<std::string> sweep_file_keys() {
   std::vector<std::string> keys;
   for (const KeySpec& k : all_keys()) keys.push_back(k.path);

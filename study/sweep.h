@@ -31,7 +31,7 @@ struct RunSpec {
   std::string key;          // params_hash(params): the run key
   double density_ratio;     // small density / large density
   int replica;              // 0-based replica index (scene.seed = particles.seed + replica)
-  // Extra axis values by canonical key (engine/params.cpp), sorted by key, e.g.
+  // Extra axis values by canonical key (engine/param_table.cpp), sorted by key, e.g.
   // {"numerics.stiffness_scale", 0.5}, {"numerics.integrator", "predictor_verlet"},
   // {"contact.rotation", false}.
   std::vector<std::pair<std::string, AxisValue>> axes;
@@ -60,6 +60,16 @@ class SweepError : public std::runtime_error {
 
 // Reads, validates and expands a sweep file; touches nothing on disk. Throws SweepError.
 Sweep load_sweep(const std::filesystem::path& file);
+
+// A run parameter's row in the tables of docs/sweep-files.md, generated from the engine's
+// parameter table: `cells` is "| `radius` | 0.035 | m | > 0 |" (key, default, unit, allowed);
+// the meaning that follows in the doc is the doc's own. A test compares the doc with these.
+struct ParameterDocRow {
+  std::string table;  // the sweep file's table, "drum"
+  std::string key;    // the key within it, "radius"
+  std::string cells;
+};
+std::vector<ParameterDocRow> parameter_doc_rows();
 
 // Every dotted key a sweep file accepts outside [sweep.axes] (e.g. "drum.radius"), by table in
 // the order of docs/sweep-files.md: a table's settings, then its run parameters.

@@ -1,8 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <string>
 
+#include "param_table.h"
 #include "params.h"
 
 using namespace segwave;
@@ -210,4 +215,185 @@ TEST(Params, CanonicalTextWithEveryParameterOffItsDefaultIsTheStoredText) {
   for (std::string x, y; std::getline(a, x) && std::getline(b, y); ++lines) EXPECT_NE(x, y);
   EXPECT_EQ(lines, 42);
   EXPECT_EQ(params_from_canonical_text(expected).scene.seed, p.scene.seed);
+}
+
+TEST(Params, SmallDensityIsTheRatioTimesTheLargeOne) {
+  SimulationParams p;
+  p.scene.species[kLarge].density = 2000.0;
+  set_density_ratio(p, 0.25);
+  EXPECT_EQ(p.scene.species[kSmall].density, 500.0);
+  EXPECT_EQ(p.scene.species[kLarge].density, 2000.0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The parameter table (engine/param_table.h).
+
+namespace {
+
+// The error of check_param, or nullopt when the value is in range.
+std::optional<ParamError> range_error(const ParamSpec& spec, const SimulationParams& p) {
+  try {
+    check_param(spec, p);
+  } catch (const ParamError& e) {
+    return e;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+// Every bound of every entry is checked as written (inclusive or exclusive), a value just past it
+// is refused, and the error names the entry's key and says what its range text says.
+TEST(ParamTable, EveryRangeIsCheckedAtItsBoundsAndTheErrorSaysTheRange) {
+  int bounds = 0;
+  for (const ParamSpec& spec : param_table()) {
+    const ParamType type = param_type(spec);
+    if (type == ParamType::boolean || type == ParamType::name) continue;
+    SCOPED_TRACE(spec.key);
+    const SimulationParams defaults;
+    EXPECT_FALSE(range_error(spec, defaults)) << "the default is out of its own range";
+    for (const auto& [bound, upward] : {std::pair(spec.range.lower, false), std::pair(spec.range.upper, true)}) {
+      if (bound.kind == ParamBound::none) continue;
+      ++bounds;
+      const double at = bound.param ? defaults.drum.length : bound.value;
+      ASSERT_TRUE(!bound.param || std::string(bound.param) == "drum.length");
+      // The next value up or down (the smallest normal one next to 0: a subnormal is refused).
+      const auto next = [&](double sign) {
+        if (type != ParamType::real) return at + sign;
+        return at == 0.0 ? sign * std::numeric_limits<double>::min() : std::nextafter(at, sign * 1e300);
+      };
+      const double outside = next(upward ? 1 : -1), inside = next(upward ? -1 : 1);
+      if (type == ParamType::uint64 && outside < 0) continue;  // no value below 0
+      const auto with = [&](double v) {
+        SimulationParams p;
+        set_param(spec, p, v);
+        return p;
+      };
+      EXPECT_FALSE(range_error(spec, with(inside))) << inside;
+      EXPECT_EQ(range_error(spec, with(at)).has_value(), bound.kind == ParamBound::exclusive) << at;
+      const auto error = range_error(spec, with(outside));
+      ASSERT_TRUE(error) << outside;
+      EXPECT_EQ(error->key(), spec.key);
+      EXPECT_EQ(error->allowed(), param_must_be(spec));
+      EXPECT_EQ(error->allowed().rfind("must be " + param_range_text(ParamSpec{spec.key, spec.field, "", spec.range, ""}), 0), 0u)
+          << error->allowed();
+    }
+    if (type == ParamType::real) {
+      SimulationParams p;
+      set_param(spec, p, std::numeric_limits<double>::quiet_NaN());
+      EXPECT_TRUE(range_error(spec, p)) << "NaN";
+      set_param(spec, p, std::numeric_limits<double>::infinity());
+      EXPECT_TRUE(range_error(spec, p)) << "inf";
+    }
+  }
+  EXPECT_GE(bounds, 40);
+}
+
+TEST(ParamTable, ValidateReportsKeyValueAndAllowedAsData) {
+  SimulationParams p;
+  p.contact.restitution_pw = 1.0000001;
+  try {
+    validate(p);
+    FAIL() << "accepted";
+  } catch (const ParamError& e) {
+    EXPECT_EQ(e.key(), "contact.restitution_pw");
+    EXPECT_EQ(e.value(), "1.0000001");  // exact, not rounded into the range
+    EXPECT_EQ(e.allowed(), "must be in (0, 1]");
+    EXPECT_EQ(std::string(e.what()), "contact.restitution_pw = 1.0000001: must be in (0, 1]");
+  }
+  SimulationParams q;
+  q.numerics.dt = -1;
+  EXPECT_THROW(validate(q), std::invalid_argument);  // callers that catch invalid_argument still do
+  try {
+    validate(q);
+  } catch (const ParamError& e) {
+    EXPECT_EQ(std::string(e.what()), "numerics.dt = -1: must be >= 0 [s] (0 = t_c,min / steps_per_contact)");
+  }
+}
+
+// The rules between parameters run after every range, with their own message.
+TEST(ParamTable, DiameterRuleComesAfterTheRanges) {
+  SimulationParams p;
+  p.drum.radius = 0.0025;
+  try {
+    validate(p);
+    FAIL() << "accepted";
+  } catch (const ParamError& e) {
+    EXPECT_EQ(std::string(e.what()), "scene.large.diameter = 0.003: must be smaller than drum.radius and drum.length / 2");
+  }
+  p.observe.segregation.rings = 0;
+  try {
+    validate(p);
+    FAIL() << "accepted";
+  } catch (const ParamError& e) {
+    EXPECT_EQ(e.key(), "observe.segregation.rings");
+  }
+}
+
+// A bound that is another parameter, and a range that holds only where another says so.
+TEST(ParamTable, SliceWidthIsBoundByTheDrumAndStepsPerContactOnlyCountWithoutADt) {
+  SimulationParams p;
+  p.observe.segregation.slice_width = p.drum.length;
+  EXPECT_NO_THROW(validate(p));
+  p.drum.length = 0.06;
+  p.observe.segregation.slice_width = 0.065;
+  EXPECT_THROW(validate(p), ParamError);
+  SimulationParams q;
+  q.numerics.steps_per_contact = 0.5;
+  EXPECT_THROW(validate(q), ParamError);
+  q.numerics.dt = 1e-5;
+  EXPECT_NO_THROW(validate(q));
+}
+
+// A subnormal real would write a parameter text that std::stod cannot read back.
+TEST(ParamTable, SubnormalRealIsRefused) {
+  SimulationParams p;
+  p.observe.sample_interval = 5e-324;
+  EXPECT_THROW(params_from_canonical_text(canonical_text(p)), std::invalid_argument);
+  try {
+    validate(p);
+    FAIL() << "accepted";
+  } catch (const ParamError& e) {
+    EXPECT_EQ(e.key(), "observe.sample_interval");
+    EXPECT_NE(e.allowed().find("not subnormal"), std::string::npos) << e.allowed();
+  }
+  p.observe.sample_interval = 0.5;
+  p.contact.mu_pp = 0.0;  // zero is no subnormal
+  EXPECT_NO_THROW(validate(p));
+}
+
+TEST(ParamTable, SetParamTakesTypedValuesAndRefusesOthers) {
+  SimulationParams p;
+  set_param(*find_param("drum.radius"), p, int64_t{2});
+  EXPECT_EQ(p.drum.radius, 2.0);
+  set_param(*find_param("observe.segregation.rings"), p, 9.0);  // an axis's integral double
+  EXPECT_EQ(p.observe.segregation.rings, 9);
+  set_param(*find_param("numerics.integrator"), p, std::string("predictor_verlet"));
+  EXPECT_EQ(p.numerics.integrator, Integrator::predictor_verlet);
+  set_param(*find_param("contact.rotation"), p, false);
+  EXPECT_FALSE(p.contact.rotation);
+  EXPECT_THROW(set_param(*find_param("observe.segregation.rings"), p, 2.5), std::invalid_argument);
+  EXPECT_THROW(set_param(*find_param("observe.segregation.rings"), p, int64_t{1} << 40), std::invalid_argument);
+  EXPECT_THROW(set_param(*find_param("scene.seed"), p, int64_t{-1}), std::invalid_argument);
+  EXPECT_THROW(set_param(*find_param("contact.rotation"), p, 1.0), std::invalid_argument);
+  EXPECT_THROW(set_param(*find_param("numerics.integrator"), p, std::string("rk4")), std::invalid_argument);
+  EXPECT_EQ(find_param("drum.colour"), nullptr);
+}
+
+// Every entry: a key of the form group.name, a doc line, no key twice; the canonical text holds
+// all but numerics.threads.
+TEST(ParamTable, EveryEntryHasAKeyADocAndAPlaceInTheText) {
+  std::set<std::string> keys;
+  int in_text = 0;
+  for (const ParamSpec& spec : param_table()) {
+    EXPECT_TRUE(keys.insert(spec.key).second) << spec.key << " twice";
+    EXPECT_NE(std::string(spec.key).find('.'), std::string::npos) << spec.key;
+    EXPECT_GT(std::string(spec.doc).size(), 5u) << spec.key;
+    in_text += spec.in_text;
+    EXPECT_EQ(spec.in_text, std::string(spec.key) != "numerics.threads") << spec.key;
+  }
+  std::istringstream text(canonical_text(SimulationParams{}));
+  int lines = 0;
+  for (std::string line; std::getline(text, line);) ++lines;
+  EXPECT_EQ(lines, in_text);
 }

@@ -419,7 +419,7 @@ TEST_F(SweepFile, EveryEngineParameterIsReachable) {
   }
   std::set<std::string> all;
   for (const auto& [k, v] : defaults) all.insert(k);
-  EXPECT_EQ(reached, all) << "a parameter of engine/params.cpp has no sweep-file key";
+  EXPECT_EQ(reached, all) << "a parameter of engine/param_table.cpp has no sweep-file key";
 }
 
 TEST_F(SweepFile, DocumentationListsEveryKey) {
@@ -432,6 +432,34 @@ TEST_F(SweepFile, DocumentationListsEveryKey) {
     EXPECT_NE(doc.str().find("## [" + table + "]"), std::string::npos) << table;
     EXPECT_NE(doc.str().find("| `" + leaf + "`"), std::string::npos) << key;
   }
+}
+
+// The key, default, unit and allowed cells of every run parameter's row are those the engine's
+// parameter table gives (parameter_doc_rows), and every row of the parameter sections is a
+// parameter's. On a difference the message shows the row to write.
+TEST_F(SweepFile, DocumentationRowsMatchTheParameterTable) {
+  std::ifstream in(kRepo / "docs" / "sweep-files.md");
+  std::map<std::string, std::map<std::string, std::string>> rows;  // "## [table]" -> key -> line
+  std::string section;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("## ", 0) == 0)
+      section = line.rfind("## [", 0) == 0 ? line.substr(4, line.find(']') - 4) : "";
+    else if (!section.empty() && line.rfind("| `", 0) == 0)
+      rows[section][line.substr(3, line.find('`', 3) - 3)] = line;
+  }
+  ASSERT_FALSE(rows.empty());
+  std::set<std::pair<std::string, std::string>> generated;
+  for (const ParameterDocRow& r : parameter_doc_rows()) {
+    SCOPED_TRACE(r.table + "." + r.key);
+    generated.emplace(r.table, r.key);
+    const auto row = rows[r.table].find(r.key);
+    ASSERT_TRUE(row != rows[r.table].end()) << "no row in ## [" << r.table << "]; the table gives\n" << r.cells;
+    EXPECT_EQ(row->second.substr(0, r.cells.size() + 1), r.cells + " ") << "the table gives\n" << r.cells;
+  }
+  EXPECT_EQ(generated.size(), 41u);  // every parameter but the small density and the threads
+  for (const char* table : {"drum", "particles", "contact", "numerics", "analysis"})
+    for (const auto& [key, line] : rows[table])
+      EXPECT_TRUE(generated.count({table, key})) << line << "\n: not a parameter of the table";
 }
 
 // ---------------------------------------------------------------------------------------------
