@@ -264,15 +264,10 @@ SimulationState tile_bed(const SimulationState& s, double factor) {
   return out;
 }
 
-// `--variant "key=value,key=value"`: the parameters with these canonical keys (engine/params.cpp)
-// set, checked as any parameter text is.
+// `--variant "key=value,key=value"`: the parameters with these canonical keys (the parameter
+// table, engine/param_table.cpp) set from their text as params.txt writes it, then validated.
 SimulationParams with_overrides(const SimulationParams& p, const std::string& text) {
-  std::map<std::string, std::string> kv;
-  std::istringstream canon(canonical_text(p));
-  for (std::string line; std::getline(canon, line);) {
-    const std::size_t eq = line.find(" = ");
-    kv[line.substr(0, eq)] = line.substr(eq + 3);
-  }
+  SimulationParams q = p;
   std::istringstream items(text);
   std::string item;
   int n = 0;
@@ -286,25 +281,26 @@ SimulationParams with_overrides(const SimulationParams& p, const std::string& te
     const std::string key = trim(item.substr(0, eq)), value = eq == std::string::npos ? "" : trim(item.substr(eq + 1));
     if (eq == std::string::npos || key.empty() || value.empty())
       throw UsageError("--variant = \"" + text + "\": \"" + item + "\" is not key=value; allowed: canonical "
-                       "parameter keys of engine/params.cpp, e.g. \"numerics.integrator=predictor_verlet\"");
-    if (!kv.count(key))
+                       "parameter keys of engine/param_table.cpp, e.g. \"numerics.integrator=predictor_verlet\"");
+    const ParamSpec* spec = find_param(key);
+    if (!spec || !spec->in_text)
       throw UsageError("--variant = \"" + text + "\": unknown parameter \"" + key +
-                       "\"; allowed: the canonical keys of engine/params.cpp (e.g. numerics.integrator, "
+                       "\"; allowed: the canonical keys of engine/param_table.cpp (e.g. numerics.integrator, "
                        "contact.wall_friction, contact.rotation, contact.clip_attraction, numerics.skin)");
-    kv[key] = value;
+    try {
+      set_param_text(*spec, q, value);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError("--variant = \"" + text + "\": " + e.what());
+    }
     ++n;
   }
   if (n == 0) throw UsageError("--variant = \"" + text + "\": empty; allowed: key=value[,key=value...]");
-  std::string out;
-  for (const auto& [k, v] : kv) out += k + " = " + v + "\n";
   try {
-    SimulationParams q = params_from_canonical_text(out);
-    q.numerics.threads = p.numerics.threads;
     validate(q);
-    return q;
-  } catch (const std::invalid_argument& e) {
+  } catch (const ParamError& e) {
     throw UsageError("--variant = \"" + text + "\": " + e.what());
   }
+  return q;
 }
 
 // `--variant`: the plain run and one run per variant, each from the same warmed-up state, timed
