@@ -9,12 +9,16 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <string>
+#include <type_traits>
+#include <variant>
 
 #include "checkpoint.h"
 #include "cli_util.h"
 #include "format.h"
 #include "lammps_data.h"
 #include "observations.h"
+#include "param_table.h"
 #include "simulation.h"
 #include "snapshot.h"
 #include "worker.h"
@@ -91,53 +95,54 @@ struct Overrides {
 };
 
 void apply_analysis(const Overrides& o, SimulationParams& p) {
-  const auto need = [](bool ok, const std::string& option, const std::string& value, const char* allowed) {
-    if (!ok) throw UsageError(option + " = " + value + ": " + allowed);
+  // Each option sets its run parameter and is checked against the parameter table's range (the
+  // drum first: the slice width is bounded by its length).
+  struct Option {
+    const char* name;
+    const char* key;  // canonical parameter key (engine/param_table.cpp)
+    std::variant<const double*, const int*> value;
   };
-  if (o.given("drum-radius")) {
-    need(std::isfinite(o.drum_radius) && o.drum_radius > 0, "--drum-radius", format_double(o.drum_radius), "must be > 0 [m]");
-    p.drum.radius = o.drum_radius;
-  }
-  if (o.given("drum-length")) {
-    need(std::isfinite(o.drum_length) && o.drum_length > 0, "--drum-length", format_double(o.drum_length), "must be > 0 [m]");
-    p.drum.length = o.drum_length;
-  }
-  if (o.given("slice-width")) {
-    need(std::isfinite(o.slice_width) && o.slice_width > 0 && o.slice_width <= p.drum.length, "--slice-width",
-         format_double(o.slice_width), "must be in (0, drum length] [m]");
-    p.observe.segregation.slice_width = o.slice_width;
-  }
-  if (o.given("rings")) {
-    need(o.rings >= 1 && o.rings <= 1000, "--rings", std::to_string(o.rings), "must be an integer in [1, 1000]");
-    p.observe.segregation.rings = o.rings;
-  }
-  if (o.given("min-species-count")) {
-    need(o.min_species_count >= 1, "--min-species-count", std::to_string(o.min_species_count), "must be an integer >= 1");
-    p.observe.segregation.min_species_count = o.min_species_count;
-  }
-  if (o.given("shuffles")) {
-    need(o.shuffles >= 2 && o.shuffles <= 10000, "--shuffles", std::to_string(o.shuffles), "must be an integer in [2, 10000]");
-    p.observe.segregation.shuffles = o.shuffles;
-  }
-  if (o.given("front-margin")) {
-    need(std::isfinite(o.front_margin) && o.front_margin >= 0, "--front-margin", format_double(o.front_margin),
-         "must be >= 0 [floor spreads]");
-    p.observe.front.margin = o.front_margin;
-  }
-  if (o.given("front-min-excess")) {
-    need(o.front_min_excess >= 0 && o.front_min_excess < 1, "--front-min-excess", format_double(o.front_min_excess),
-         "must be in [0, 1)");
-    p.observe.front.min_excess = o.front_min_excess;
-  }
-  if (o.given("front-threshold")) {
-    need(o.front_threshold > 0 && o.front_threshold < 1, "--front-threshold", format_double(o.front_threshold),
-         "must be in (0, 1)");
-    p.observe.front.threshold = o.front_threshold;
-  }
-  if (o.given("penetration-fraction")) {
-    need(o.penetration_fraction > 0 && o.penetration_fraction < 1, "--penetration-fraction",
-         format_double(o.penetration_fraction), "must be in (0, 1)");
-    p.observe.front.penetration_fraction = o.penetration_fraction;
+  const Option options[] = {
+      {"drum-radius", "drum.radius", &o.drum_radius},
+      {"drum-length", "drum.length", &o.drum_length},
+      {"slice-width", "observe.segregation.slice_width", &o.slice_width},
+      {"rings", "observe.segregation.rings", &o.rings},
+      {"min-species-count", "observe.segregation.min_species_count", &o.min_species_count},
+      {"shuffles", "observe.segregation.shuffles", &o.shuffles},
+      {"front-margin", "observe.front.margin", &o.front_margin},
+      {"front-min-excess", "observe.front.min_excess", &o.front_min_excess},
+      {"front-threshold", "observe.front.threshold", &o.front_threshold},
+      {"penetration-fraction", "observe.front.penetration_fraction", &o.penetration_fraction},
+  };
+  for (const Option& opt : options) {
+    if (!o.given(opt.name)) continue;
+    const ParamSpec* spec = find_param(opt.key);
+    if (!spec) throw std::logic_error(std::string("observe: no parameter ") + opt.key);
+    const std::string shown = std::visit(
+        [](auto* v) {
+          if constexpr (std::is_same_v<decltype(v), const double*>) {
+            return format_double(*v);
+          } else {
+            return std::to_string(*v);
+          }
+        },
+        opt.value);
+    try {
+      std::visit(
+          [&](auto* v) {
+            if constexpr (std::is_same_v<decltype(v), const double*>) {
+              set_param(*spec, p, ParamValue{*v});
+            } else {
+              set_param(*spec, p, ParamValue{static_cast<int64_t>(*v)});
+            }
+          },
+          opt.value);
+      check_param(*spec, p);
+    } catch (const ParamError& e) {
+      throw UsageError("--" + std::string(opt.name) + " = " + e.value() + ": " + e.allowed());
+    } catch (const std::invalid_argument& e) {
+      throw UsageError("--" + std::string(opt.name) + " = " + shown + ": " + e.what());
+    }
   }
   if (o.given("seed")) p.scene.seed = o.seed;
 }

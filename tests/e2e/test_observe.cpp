@@ -232,7 +232,22 @@ TEST(Observe, BadInputIsRefusedWithAMessageNamingTheProblem) {
   EXPECT_NE(out.find("--format"), std::string::npos) << out;
   out = observe({snapshots.front().string(), "--rings", "0"}, r.dir / "bad5.out", &code);
   EXPECT_EQ(code, 2);
-  EXPECT_NE(out.find("--rings = 0"), std::string::npos) << out;
+  EXPECT_NE(out.find("--rings = 0: must be in [1, 1000]"), std::string::npos) << out;
+  // Every analysis option is checked against the parameter table's range, with the option's name.
+  const std::pair<std::vector<std::string>, std::string> bad_options[] = {
+      {{"--slice-width", "0.5"}, "--slice-width = 0.5: must be in (0, drum.length] [m]"},
+      {{"--front-threshold", "1.5"}, "--front-threshold = 1.5: must be in (0, 1)"},
+      {{"--shuffles", "1"}, "--shuffles = 1: must be in [2, 10000]"},
+      {{"--min-species-count", "0"}, "--min-species-count = 0: must be >= 1"},
+      {{"--penetration-fraction", "0"}, "--penetration-fraction = 0: must be in (0, 1)"},
+  };
+  for (const auto& [args, message] : bad_options) {
+    std::vector<std::string> all = {snapshots.front().string()};
+    all.insert(all.end(), args.begin(), args.end());
+    out = observe(all, r.dir / "bad-option.out", &code);
+    EXPECT_EQ(code, 2) << out;
+    EXPECT_NE(out.find(message), std::string::npos) << out;
+  }
   std::ofstream(r.dir / "text.dump") << "ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n2\n";
   out = observe({(r.dir / "text.dump").string(), "--drum-radius", "0.01", "--drum-length", "0.02"}, r.dir / "bad6.out",
                 &code);
