@@ -27,7 +27,7 @@ struct PairKernelArgs {
   const double* w;          // angular velocities
   const double* radius;     // per particle
   // Where partners' positions and velocities are read: x, v, w, or the shadow copies that
-  // the partners' threads publish (Simulation::publish_shadow).
+  // the partners' threads publish (BlockScheduler::publish_shadow, block_scheduler.h).
   const double* xj;
   const double* vj;
   const double* wj;
