@@ -1,6 +1,8 @@
 // Plain parameter structs of one simulation. SI units throughout (m, kg, s, rad).
 // Defaults are the paper's scene (Dury & Ristow 1999) and the documented choices of
-// docs/physics.md. The engine never parses files: callers fill these structs.
+// docs/physics.md. The engine reads no sweep or TOML file: callers fill these structs (through the
+// parameter table, param_table.h); it parses only its own formats (the canonical text of
+// params.txt, checkpoints, snapshots, LAMMPS data files).
 #pragma once
 
 #include <cstdint>

@@ -1,8 +1,9 @@
 // Executors run jobs (job.h) as `study worker` processes: on this machine as child processes
 // (local_executor.cpp) or as the tasks of a Slurm job array (slurm_executor.cpp). The manager
 // (manager.cpp) decides what runs and records what happened; an executor only starts, watches
-// and stops workers, and never writes the database. Adding an executor is one file that
-// implements this interface.
+// and stops workers, and never writes the database. Adding an executor is a class that
+// implements this interface plus its choice on the command line (docs/architecture.md, "Where to
+// add an executor").
 #pragma once
 
 #include <cstddef>
