@@ -224,7 +224,6 @@ Simulation::Simulation(SimulationState state) : state_(std::move(state)) {
   } else {
     rebuild_neighbors(/*resort=*/false);
   }
-  max_disp_sq_ = max_displacement_sq();
 }
 
 const char* Simulation::simd_kernel() const { return kernel_->name; }
@@ -282,19 +281,11 @@ void Simulation::rebuild_neighbors(bool resort) {
   for (std::size_t k = 0; k < slots; ++k)
     slot_kind_[k] = static_cast<uint8_t>(state_.species[list_.row_of[k]] + state_.species[list_.partner[k]]);
   team_->publish_shadow_all(shadow_sources());
-  max_disp_sq_ = 0.0;
   timings_.rebuild += omp_get_wtime() - t0;
 }
 
 std::array<const double*, 3> Simulation::shadow_sources() const {
   return {state_.position.data()->data(), state_.velocity.data()->data(), state_.omega.data()->data()};
-}
-
-double Simulation::max_displacement_sq() const {
-  double m = 0.0;
-  for (std::size_t i = 0; i < state_.size(); ++i)
-    m = std::max(m, (state_.position[i] - state_.reference_position[i]).squaredNorm());
-  return m;
 }
 
 void Simulation::reset_clock() {
@@ -328,7 +319,7 @@ struct ParticlePass {
 
   struct Totals {
     int64_t wall_contacts = 0;
-    double max_ratio = 0.0, max_disp_sq = 0.0, nonfinite_probe = 0.0;
+    double max_ratio = 0.0, nonfinite_probe = 0.0;
   };
 
   // Wall contact. `nrm` points from the wall into the particle; `p` is the contact point on
@@ -649,7 +640,7 @@ struct StepPasses {
     r.max_ratio = std::max(r.max_ratio, tot.max_ratio);
     r.wall_contacts = tot.wall_contacts;
     r.probe = tot.nonfinite_probe;
-    r.max_disp_sq = tot.max_disp_sq;
+    r.max_disp_sq = 0.0;  // the block moves only in open(), which reports its displacement
   }
 };
 
@@ -868,7 +859,6 @@ void Simulation::rewind_point(bool save) {
   copy(s.step, rewind_.step);
   copy(s.time, rewind_.time);
   copy(s.drum_angle, rewind_.drum_angle);
-  copy(max_disp_sq_, rewind_.max_disp_sq);
   if (!save) team_->publish_shadow_all(shadow_sources());
 }
 

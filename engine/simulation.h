@@ -165,7 +165,6 @@ class Simulation {
   void count_steps(int64_t k, bool omega_on);
   void rewind_point(bool save);  // state -> rewind_ (save) or back
   [[noreturn]] void report_blowup() const;
-  double max_displacement_sq() const;
   // The arrays the boundary rows read from the shadow copies: x, v, w.
   std::array<const double*, 3> shadow_sources() const;
 
@@ -189,7 +188,7 @@ class Simulation {
     std::vector<uint8_t> wall_mask;
     std::vector<Vec3> half_velocity, half_omega;  // an integrator with half_step_arrays, when drifted
     int64_t step = 0;
-    double time = 0.0, drum_angle = 0.0, max_disp_sq = 0.0;
+    double time = 0.0, drum_angle = 0.0;
     bool drifted = false;
   } rewind_;
   // An integrator with half_step_arrays only (integrators.h; predictor_verlet): between the
@@ -201,7 +200,6 @@ class Simulation {
   const detail::PairKernel* kernel_ = nullptr;    // SSE2 or AVX2 (same bits)
   // Bit s set where wall_spring[s] may be non-zero (so out-of-contact springs are zeroed once).
   std::vector<uint8_t> wall_mask_;
-  double max_disp_sq_ = 0;
   bool divider_ = false;
   bool bad_value_ = false;       // a non-finite value appeared in the last step
   double max_ratio_ = 0;         // max overlap / radius (pairs: smaller radius) in the last step
