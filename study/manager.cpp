@@ -156,6 +156,11 @@ int run_study(const ManagerOptions& o) {
     if (!st.failure.empty()) std::filesystem::remove(dir / kFailedFile);
     todo.emplace_back(k, job_of(sweep, k, threads, o.allow_version_change));
   }
+  // Breadth first over the replicas: replica 0 of every grid point before any replica 1, so that
+  // a study stopped early has a value at every point (a replica added later, [sweep]
+  // more_replicas, waits for the points that have none); the sweep's order within a replica.
+  std::stable_sort(todo.begin(), todo.end(),
+                   [&](const auto& a, const auto& b) { return sweep.runs[a.first].replica < sweep.runs[b.first].replica; });
 
   // What it will cost, before it starts.
   const Plan plan = make_plan(sweep, threads, jobs, &cat);

@@ -51,7 +51,8 @@ struct SettingKey {
   Kind kind;
   const char* allowed;
 };
-// Settings are range-checked here (read_study, read_run_settings, read_ratios, read_replicas).
+// Settings are range-checked here (read_study, read_run_settings, read_ratios, read_replicas,
+// read_more_replicas).
 constexpr SettingKey kSettings[] = {
     {"study.name", Kind::string, "a non-empty name without '/' (default: the sweep file's name without extension)"},
     {"study.output", Kind::string, "a directory, relative to the sweep file's directory (default: \"<name>-results\")"},
@@ -70,6 +71,10 @@ constexpr SettingKey kSettings[] = {
     {"sweep.density_ratio", Kind::sweep,
      "a list of numbers > 0 (e.g. [0.5, 2]), { start = , stop = , step = } or { start = , stop = , count = }"},
     {"sweep.replicas", Kind::sweep, "an integer in [1, 10000]"},
+    {"sweep.more_replicas", Kind::int32,
+     "an integer in [1, 10000 - sweep.replicas]: replicas added at the ratios of sweep.more_replicas_at"},
+    {"sweep.more_replicas_at", Kind::real_list,
+     "a list of density ratios of this sweep, e.g. [0.5, 2]: the ratios that get sweep.more_replicas more"},
     {"sweep.axes", Kind::sweep,
      "a table of \"parameter\" = [values] (e.g. \"numerics.stiffness_scale\" = [0.5, 1], "
      "\"numerics.integrator\" = [\"velocity_verlet\", \"predictor_verlet\"], \"contact.rotation\" = [true, false])"},
@@ -416,6 +421,7 @@ class Loader {
   void read_run_settings(Sweep& s) const;
   std::vector<double> read_ratios();
   int read_replicas() const;
+  std::vector<int> read_more_replicas(const std::vector<double>& ratios, int replicas) const;
   SimulationParams base_parameters() const;
   void expand(Sweep& s);
   void read_snapshot_ratios(Sweep& s, const std::vector<double>& ratios) const;
@@ -428,7 +434,7 @@ class Loader {
   fs::path file_;
   std::string display_;
   std::vector<std::pair<Place, std::string>> errors_;
-  std::map<std::string, Setting> settings_;  // by sweep-file path (sweep.* excluded)
+  std::map<std::string, Setting> settings_;  // by sweep-file path (the Kind::sweep keys excluded)
   const toml::node* density_ratio_ = nullptr;
   Place sweep_table_;
   bool has_sweep_table_ = false;
@@ -1050,6 +1056,41 @@ int Loader::read_replicas() const {
   return static_cast<int>(n);
 }
 
+// [sweep] more_replicas and more_replicas_at: the replica count of each ratio (ratios ascending),
+// sweep.replicas where more_replicas_at does not list it. The two keys come together.
+std::vector<int> Loader::read_more_replicas(const std::vector<double>& ratios, int replicas) const {
+  std::vector<int> counts(ratios.size(), replicas);
+  const auto at = numbers("sweep.more_replicas_at");
+  const auto more = integer("sweep.more_replicas");
+  if (!at && !more) return counts;
+  if (!at)
+    fail(where("sweep.more_replicas"), "sweep.more_replicas is set but sweep.more_replicas_at is not; allowed: both "
+                                       "(the ratios that get more replicas, and how many more) or neither");
+  if (!more)
+    fail(where("sweep.more_replicas_at"), "sweep.more_replicas_at is set but sweep.more_replicas is not; allowed: "
+                                          "both (the ratios that get more replicas, and how many more) or neither");
+  if (*more < 1 || *more > kMaxReplicas - replicas)
+    fail(where("sweep.more_replicas"), "sweep.more_replicas = " + std::to_string(*more) +
+                                           ": out of range; allowed: an integer in [1, " +
+                                           std::to_string(kMaxReplicas - replicas) + "] (10000 - sweep.replicas = " +
+                                           std::to_string(replicas) + ")");
+  const Place p = where("sweep.more_replicas_at");
+  if (at->empty()) fail(p, "sweep.more_replicas_at = []: empty; allowed: " + find_key("sweep.more_replicas_at")->allowed);
+  std::string listed;
+  for (double r : ratios) listed += (listed.empty() ? "" : ", ") + show(r);
+  std::vector<bool> named(ratios.size(), false);
+  for (double x : *at) {
+    std::size_t i = 0;
+    while (i < ratios.size() && !(std::abs(ratios[i] - x) <= 1e-9 * ratios[i])) ++i;
+    if (i == ratios.size())
+      fail(p, "sweep.more_replicas_at: " + show(x) + " is not a density ratio of this sweep; allowed: " + listed);
+    if (named[i]) fail(p, "sweep.more_replicas_at: " + show(x) + " appears twice; allowed: each ratio once");
+    named[i] = true;
+    counts[i] = replicas + static_cast<int>(*more);
+  }
+  return counts;
+}
+
 // A TOML value of a key that check_type accepted, as the parameter table takes it.
 ParamValue param_value(const toml::node& v) {
   if (const auto* i = v.as_integer()) return i->get();
@@ -1145,6 +1186,7 @@ void Loader::check_fits(const SimulationParams& p, const AxisValues& axes) {
 void Loader::expand(Sweep& s) {
   const std::vector<double> ratios = read_ratios();
   const int replicas = read_replicas();
+  const std::vector<int> replicas_of = read_more_replicas(ratios, replicas);
   read_snapshot_ratios(s, ratios);
   // An axis and a fixed value of the same parameter contradict each other.
   for (const Axis& a : axes_) {
@@ -1153,7 +1195,8 @@ void Loader::expand(Sweep& s) {
       fail(a.where, "axis sweep.axes.\"" + a.written + "\": " + spec->path + " is also set (at line " +
                         std::to_string(where(spec->path).line) + "); allowed: a fixed value or an axis, not both");
   }
-  std::size_t n_runs = ratios.size() * static_cast<std::size_t>(replicas);
+  std::size_t n_runs = 0;
+  for (int n : replicas_of) n_runs += static_cast<std::size_t>(n);
   for (const Axis& a : axes_) n_runs *= a.values.size();
   if (n_runs > kMaxRuns)
     fail(has_sweep_table_ ? sweep_table_ : Place{},
@@ -1174,7 +1217,8 @@ void Loader::expand(Sweep& s) {
   std::vector<Axis> axes = axes_;
   std::sort(axes.begin(), axes.end(), [](const Axis& a, const Axis& b) { return a.canonical < b.canonical; });
   std::set<std::string> keys;
-  for (double ratio : ratios) {
+  for (std::size_t i_ratio = 0; i_ratio < ratios.size(); ++i_ratio) {
+    const double ratio = ratios[i_ratio];
     std::vector<std::size_t> index(axes.size(), 0);
     for (bool more = true; more;) {
       SimulationParams params = base;
@@ -1190,7 +1234,7 @@ void Loader::expand(Sweep& s) {
       }
       set_density_ratio(params, ratio);
       const uint64_t base_seed = params.scene.seed;  // <= 2^63 - 1 (a TOML integer): no overflow
-      for (int r = 0; r < replicas; ++r) {
+      for (int r = 0; r < replicas_of[i_ratio]; ++r) {
         params.scene.seed = base_seed + static_cast<uint64_t>(r);
         try {
           validate(params);

@@ -305,6 +305,44 @@ TEST(Study, AddingARatioToAFinishedSweepRunsOnlyThatRatio) {
   EXPECT_NE(out.find("ratio 3,"), std::string::npos) << out;
 }
 
+TEST(Study, ReplicasAddedToAFinishedSweepRunAfterEveryPointHasOneAndTheOldRunsStayDone) {
+  // The finished tiny study (0.5, 1, 2; one replica each), then a ratio and a second replica of
+  // 0.5 and of the new ratio: three runs to do. Breadth first over the replicas, one at a time:
+  // ratio 3's first replica, then the second replicas in the sweep's order.
+  const Reference& r = reference();
+  const fs::path d = study_dir("more-replicas", "density_ratio = [0.5, 1.0, 2.0]",
+                               "density_ratio = [0.5, 1.0, 2.0, 3.0]\nmore_replicas = 1\nmore_replicas_at = [3, 0.5]");
+  fs::copy(r.dir / "tiny-results", d / "tiny-results", fs::copy_options::recursive);
+  ASSERT_EQ(study(d, {"run", (d / "tiny.toml").string(), "--jobs", "1"}), 0) << slurp(d / "study.out");
+  const std::string out = slurp(d / "study.out");
+  std::vector<std::string> started;
+  const std::regex line("started run [0-9a-f]{16} \\((ratio [0-9.]+, replica [0-9]+)\\)");
+  for (auto it = std::sregex_iterator(out.begin(), out.end(), line); it != std::sregex_iterator(); ++it)
+    started.push_back((*it)[1]);
+  EXPECT_EQ(started, (std::vector<std::string>{"ratio 3, replica 0", "ratio 0.5, replica 1", "ratio 3, replica 1"}))
+      << out;
+  // The runs that were done are the same runs, not run again: their rows as before.
+  ASSERT_EQ(study(d, {"query", "status", (d / "tiny.toml").string(), "--format", "csv"}, "status.out"), 0);
+  const std::string status = slurp(d / "status.out");
+  EXPECT_EQ(std::count(status.begin(), status.end(), '\n'), 1 + 6) << status;
+  EXPECT_EQ(std::count(status.begin(), status.end(), ',') / 12 - 1, 6) << status;
+  for (const char* ratio_replica : {",0.5,0,done,", ",0.5,1,done,", ",1,0,done,", ",2,0,done,", ",3,0,done,", ",3,1,done,"})
+    EXPECT_NE(status.find(ratio_replica), std::string::npos) << ratio_replica << "\n" << status;
+  // The reference's three runs keep their keys (more replicas change no run key).
+  ASSERT_EQ(study(d, {"query", "status", (r.dir / "tiny.toml").string(), "--format", "csv"}, "ref-status.out"), 0);
+  std::istringstream ref(slurp(d / "ref-status.out"));
+  std::string row;
+  std::getline(ref, row);  // header
+  int keys = 0;
+  while (std::getline(ref, row)) {
+    const std::string key = row.substr(0, row.find(','));
+    EXPECT_EQ(key.size(), 16u) << row;
+    EXPECT_NE(status.find('\n' + key + ','), std::string::npos) << row << "\n" << status;
+    ++keys;
+  }
+  EXPECT_EQ(keys, 3);
+}
+
 TEST(Study, BadSweepIsExit2AndLeavesResultsUntouched) {
   const Reference& r = reference();
   const fs::path d = study_dir("bad", "duration = 0.05", "duraton = 0.05");

@@ -83,14 +83,18 @@ TEST_F(SweepFile, Fig2ExampleIsThePapersSceneOverEightRatios) {
   const Sweep s = load_sweep(kRepo / "examples" / "fig2.toml");
   EXPECT_EQ(s.name, "fig2");
   EXPECT_EQ(s.output_dir, (kRepo / "examples" / "fig2-results").lexically_normal());
-  const std::vector<double> ratios = {0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0};
-  ASSERT_EQ(s.runs.size(), ratios.size());
-  for (std::size_t i = 0; i < ratios.size(); ++i) {
-    EXPECT_EQ(s.runs[i].density_ratio, ratios[i]);
+  // Eight ratios, a second replica (seed 2) at 0.5 and at 2 (issue 12).
+  const std::vector<std::pair<double, int>> runs = {{0.25, 0}, {0.5, 0}, {0.5, 1}, {0.75, 0}, {1.0, 0},
+                                                    {1.5, 0},  {2.0, 0}, {2.0, 1}, {2.5, 0},  {3.0, 0}};
+  ASSERT_EQ(s.runs.size(), runs.size());
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    EXPECT_EQ(s.runs[i].density_ratio, runs[i].first);
+    EXPECT_EQ(s.runs[i].replica, runs[i].second);
     // Every value written is the paper's (the preset's), but the steps per contact: the
     // speed-accuracy chart's choice, 10 (docs/speed-accuracy.md), where the engine's default is 20.
-    SimulationParams expected = paper(ratios[i]);
+    SimulationParams expected = paper(runs[i].first);
     expected.numerics.steps_per_contact = 10;
+    expected.scene.seed += static_cast<uint64_t>(runs[i].second);
     EXPECT_EQ(s.runs[i].key, params_hash(expected));
   }
   EXPECT_EQ(s.run.duration, 60.0);
@@ -267,6 +271,35 @@ TEST_F(SweepFile, ReplicaRRunsSeedPlusR) {
   EXPECT_EQ(distinct.size(), 6u);
   // Replica 0 is the run of the same sweep without replicas.
   EXPECT_EQ(s.runs[0].key, load("[particles]\nseed = 7\n[sweep]\ndensity_ratio = [0.5]\n").runs[0].key);
+}
+
+TEST_F(SweepFile, MoreReplicasAtSomeRatiosAddRunsAndKeepEveryOtherKey) {
+  const std::string head = "[particles]\nseed = 7\n[sweep]\ndensity_ratio = [0.25, 0.5, 2, 3]\n";
+  const Sweep plain = load(head);
+  const Sweep s = load(head + "more_replicas = 2\nmore_replicas_at = [2, 0.5]\n");
+  ASSERT_EQ(s.runs.size(), 8u);  // 1 + 3 + 3 + 1
+  const std::vector<std::pair<double, int>> expected = {{0.25, 0}, {0.5, 0}, {0.5, 1}, {0.5, 2},
+                                                        {2.0, 0},  {2.0, 1}, {2.0, 2}, {3.0, 0}};
+  std::set<std::string> distinct;
+  for (std::size_t i = 0; i < s.runs.size(); ++i) {
+    EXPECT_EQ(s.runs[i].density_ratio, expected[i].first) << i;
+    EXPECT_EQ(s.runs[i].replica, expected[i].second) << i;
+    EXPECT_EQ(s.runs[i].params.scene.seed, 7u + static_cast<unsigned>(expected[i].second)) << i;
+    distinct.insert(s.runs[i].key);
+  }
+  EXPECT_EQ(distinct.size(), 8u);
+  // The runs of the sweep without them keep their keys: adding replicas to a running study
+  // leaves its runs (and their results) alone.
+  for (const RunSpec& r : plain.runs)
+    EXPECT_TRUE(std::any_of(s.runs.begin(), s.runs.end(), [&](const RunSpec& x) { return x.key == r.key; }));
+  // The same runs as replicas = 3 at those ratios alone.
+  const Sweep three = load("[particles]\nseed = 7\n[sweep]\ndensity_ratio = [0.5]\nreplicas = 3\n");
+  for (int r = 0; r < 3; ++r) EXPECT_EQ(s.runs[1 + r].key, three.runs[r].key);
+  // With sweep.replicas: more on top of it; with an axis: at every grid point of the ratio.
+  const Sweep both = load(head + "replicas = 2\nmore_replicas = 1\nmore_replicas_at = [3]\n[sweep.axes]\n"
+                                 "\"drum.omega\" = [1.0, 1.5]\n");
+  EXPECT_EQ(both.runs.size(), 2u * (2 + 2 + 2 + 3));
+  EXPECT_EQ(std::count_if(both.runs.begin(), both.runs.end(), [](const RunSpec& r) { return r.replica == 2; }), 2);
 }
 
 TEST_F(SweepFile, ExtraAxesExpandAsAGridInCanonicalOrder) {
@@ -551,6 +584,23 @@ INSTANTIATE_TEST_SUITE_P(Corpus, BadSweep, ::testing::Values(
           {"incomplete range; allowed: { start = , stop = , step = } with step > 0, or { start = , stop = , count = }"}},
   BadCase{"zero_replicas", "[sweep]\ndensity_ratio = [1]\nreplicas = 0\n",
           {":3:12: sweep.replicas = 0: out of range; allowed: an integer in [1, 10000]"}},
+  BadCase{"more_replicas_alone", "[sweep]\ndensity_ratio = [1, 2]\nmore_replicas = 1\n",
+          {":3:17: sweep.more_replicas is set but sweep.more_replicas_at is not; allowed: both"}},
+  BadCase{"more_replicas_at_alone", "[sweep]\ndensity_ratio = [1, 2]\nmore_replicas_at = [2]\n",
+          {":3:20: sweep.more_replicas_at is set but sweep.more_replicas is not; allowed: both"}},
+  BadCase{"more_replicas_at_unknown_ratio", "[sweep]\ndensity_ratio = [1, 2]\nmore_replicas = 1\nmore_replicas_at = [0.5]\n",
+          {":4:20: sweep.more_replicas_at: 0.5 is not a density ratio of this sweep; allowed: 1, 2"}},
+  BadCase{"more_replicas_at_twice", "[sweep]\ndensity_ratio = [1, 2]\nmore_replicas = 1\nmore_replicas_at = [2, 2.0]\n",
+          {":4:20: sweep.more_replicas_at: 2 appears twice; allowed: each ratio once"}},
+  BadCase{"more_replicas_at_empty", "[sweep]\ndensity_ratio = [1, 2]\nmore_replicas = 1\nmore_replicas_at = []\n",
+          {":4:20: sweep.more_replicas_at = []: empty; allowed: a list of density ratios of this sweep"}},
+  BadCase{"more_replicas_zero", "[sweep]\ndensity_ratio = [1, 2]\nmore_replicas = 0\nmore_replicas_at = [2]\n",
+          {":3:17: sweep.more_replicas = 0: out of range; allowed: an integer in [1, 9999]"}},
+  BadCase{"more_replicas_beyond_the_limit",
+          "[sweep]\ndensity_ratio = [1, 2]\nreplicas = 9000\nmore_replicas = 1001\nmore_replicas_at = [2]\n",
+          {":4:17: sweep.more_replicas = 1001: out of range; allowed: an integer in [1, 1000] (10000 - sweep.replicas = 9000)"}},
+  BadCase{"more_replicas_not_an_integer", "[sweep]\ndensity_ratio = [1, 2]\nmore_replicas = 1.5\nmore_replicas_at = [2]\n",
+          {":3:17: sweep.more_replicas = 1.5: wrong type (a float); allowed: an integer in [1, 10000 - sweep.replicas]"}},
   BadCase{"bad_integrator", "[numerics]\nintegrator = \"rk4\"\n[sweep]\ndensity_ratio = [1]\n",
           {":2:14: numerics.integrator = \"rk4\": unknown integrator; allowed: \"velocity_verlet\" or \"predictor_verlet\""}},
   BadCase{"retired_integrator", "[numerics]\nintegrator = \"symplectic_euler\"\n[sweep]\ndensity_ratio = [1]\n",
