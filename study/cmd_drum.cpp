@@ -5,12 +5,14 @@
 // that run to the same bits.
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 
 #include "cli_util.h"
+#include "lammps_data.h"
 #include "observations.h"
 #include "number_text.h"
 #include "presets.h"
@@ -25,13 +27,34 @@ namespace segwave {
 
 namespace {
 constexpr int64_t kDrumMaxChunk = 4096;  // steps per engine call between samples (none of the bits depend on it)
+
+// --initial: a LAMMPS data file's bed in the preset's drum. Bad input is a usage error naming the
+// file: unreadable or malformed (the reader names the line), or a centre outside the drum.
+SimulationState initial_bed(const std::string& file, const SimulationParams& p, const std::string& preset) {
+  SimulationState s;
+  try {
+    s = read_lammps_data(file, p);
+  } catch (const std::exception& e) {
+    throw UsageError(std::string("--initial = ") + file + ": " + e.what());
+  }
+  const double R = s.params.drum.radius, half = 0.5 * s.params.drum.length;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const Vec3& x = s.position[i];
+    if (std::hypot(x.x(), x.y()) > R || std::abs(x.z()) > half)
+      throw UsageError("--initial = " + file + ": the atom at (" + format_g(x.x()) + ", " + format_g(x.y()) + ", " +
+                       format_g(x.z()) + ") m lies outside the drum of --preset " + preset + " (radius " + format_g(R) +
+                       " m, length " + format_g(2 * half) +
+                       " m, axis along z, centred on the origin); allowed: every centre inside the drum");
+  }
+  return s;
+}
 }  // namespace
 
 int cmd_drum(const std::vector<std::string>& args) {
   double ratio = 2.0, duration = 2.0, sample = 0.1, spc = 20.0, stiffness = 1.0;
   int threads = 0;
   uint64_t seed = 1;
-  std::string preset = "demo", integrator = "velocity_verlet", params_file;
+  std::string preset = "demo", integrator = "velocity_verlet", params_file, initial;
   const std::string integrator_choices = integrator_list(" | ");
   po::options_description desc("drum options");
   desc.add_options()
@@ -39,6 +62,9 @@ int cmd_drum(const std::vector<std::string>& args) {
       ("params", po::value(&params_file),
        "a run's parameter file (<study output>/runs/<key>/params.txt): replay that run instead of a preset; "
        "with --time = its duration the final state_hash equals its final checkpoint's")
+      ("initial", po::value(&initial),
+       "start from this LAMMPS data file (atom_style sphere: the reference deck's settled bed) in the preset's "
+       "drum instead of placing and settling; species and densities are the file's (--ratio and --seed do not apply)")
       ("ratio", po::value(&ratio)->default_value(ratio), "density ratio rho_small / rho_large")
       ("time", po::value(&duration)->default_value(duration), "simulated time after rotation starts [s]")
       ("sample", po::value(&sample)->default_value(sample),
@@ -59,9 +85,14 @@ int cmd_drum(const std::vector<std::string>& args) {
     for (const char* scene_option : {"preset", "ratio", "steps-per-contact", "stiffness-scale", "integrator", "seed"})
       if (!vm[scene_option].defaulted())
         throw UsageError(std::string("--") + scene_option + " with --params: the parameter file sets the whole run");
+    if (!initial.empty()) throw UsageError("--initial with --params: the parameter file's run places its own bed");
     p = read_params_file(params_file);  // names the file and the problem
     if (!vm["sample"].defaulted()) p.observe.sample_interval = sample;
   } else {
+    if (!initial.empty())
+      for (const char* bed_option : {"ratio", "seed"})
+        if (!vm[bed_option].defaulted())
+          throw UsageError(std::string("--") + bed_option + " with --initial: the data file gives the particles");
     if (!(ratio > 0) || !std::isfinite(ratio)) throw UsageError("--ratio = " + std::to_string(ratio) + ": must be > 0");
     p = preset_params(preset, ratio);
     p.numerics.steps_per_contact = spc;
@@ -76,18 +107,29 @@ int cmd_drum(const std::vector<std::string>& args) {
   const auto wall0 = std::chrono::steady_clock::now();
   const auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
   std::printf("segwave drum: %s, %s, %d threads\n",
-              params_file.empty() ? ("preset " + preset + ", density ratio " + text17(ratio)).c_str()
-                                  : ("parameters of " + params_file + " (run key " + params_hash(p) + ")").c_str(),
+              !params_file.empty() ? ("parameters of " + params_file + " (run key " + params_hash(p) + ")").c_str()
+              : !initial.empty()   ? ("preset " + preset + "'s drum, the particles of " + initial).c_str()
+                                   : ("preset " + preset + ", density ratio " + text17(ratio)).c_str(),
               integrator_name(p.numerics.integrator), threads > 0 ? threads : omp_get_max_threads());
-  Simulation sim(place_particles(p));
+  // A data file's bed is read as it is (names the file and line when it cannot be); its species
+  // set the time step.
+  Simulation sim(initial.empty() ? place_particles(p) : initial_bed(initial, p, preset));
   for (const auto& w : sim.warnings()) std::printf("%s\n", w.c_str());
   const DerivedConstants& c = sim.constants();
   std::printf("%zu particles, dt = %.4g s (t_c,min / %g), skin %.3g m\n", sim.state().size(), c.dt,
               p.numerics.steps_per_contact, c.skin);
   std::fflush(stdout);
-  const SettleReport rep = settle(sim);
-  std::printf("settled in %.3f s simulated (%lld steps, %.1f s wall): rms speed %.3g m/s < %.3g m/s\n", rep.time,
-              static_cast<long long>(rep.steps), wall(), rep.rms_speed, rep.speed_threshold);
+  if (initial.empty()) {
+    const SettleReport rep = settle(sim);
+    std::printf("settled in %.3f s simulated (%lld steps, %.1f s wall): rms speed %.3g m/s < %.3g m/s\n", rep.time,
+                static_cast<long long>(rep.steps), wall(), rep.rms_speed, rep.speed_threshold);
+  } else {
+    const SimulationState& s = sim.state();
+    const auto small = std::count(s.species.begin(), s.species.end(), static_cast<uint8_t>(kSmall));
+    std::printf("started from %s as it is (no settling): %lld small, %lld large, densities %g and %g kg/m^3\n",
+                initial.c_str(), static_cast<long long>(small), static_cast<long long>(s.size() - small),
+                s.params.scene.species[kSmall].density, s.params.scene.species[kLarge].density);
+  }
   std::printf("%8s %11s %9s %8s %7s %7s %9s %9s %8s %8s\n", "t [s]", "KE/part [J]", "overlap/d", "contacts",
               "angle", "q_mean", "front [m]", "p-steps/s", "wall", "ETA");
   // The study worker's loop (run_loop.h): the same samples of the same run as `study run`.

@@ -421,6 +421,76 @@ TEST(Study, AWorkerKilledBehindTheManagersBackIsResumed) {
   EXPECT_EQ(all_queries(d), r.queries);
 }
 
+// `study drum --initial`: another code's bed (a LAMMPS data file, atom_style sphere) stepped as
+// it is in the preset's drum (the LAMMPS side-by-side of the angle of repose, docs/results.md).
+TEST(StudyDrum, StartsFromALammpsDataFileAsItIsAndDeterministically) {
+  const fs::path d = study_dir("drum-initial");
+  // 24 spheres of two sizes and densities in the demo drum (radius 17.5 mm), on a grid in the
+  // lower half, at rest but for one falling at 0.3 m/s; ids written out of order.
+  std::ostringstream atoms, velocities;
+  int n = 0;
+  double ke = 0;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 2; ++k) {
+        const bool large = (i + j + k) % 2 == 1;
+        const double diameter = large ? 0.003 : 0.002, density = large ? 1300.0 : 650.0;
+        const int id = 100 - n;
+        atoms << id << " " << (large ? 2 : 1) << " " << diameter << " " << density << " " << -0.006 + 0.004 * i << " "
+              << -0.012 + 0.004 * k << " " << -0.004 + 0.004 * j << "\n";
+        const double vy = n == 5 ? -0.3 : 0.0;
+        velocities << id << " 0 " << vy << " 0 0 0 0\n";
+        ke += 0.5 * density * M_PI / 6 * diameter * diameter * diameter * vy * vy;
+        ++n;
+      }
+  std::ofstream(d / "bed.data") << "a test bed\n\n" << n << " atoms\n2 atom types\n\n-0.02 0.02 xlo xhi\n"
+                                  << "-0.02 0.02 ylo yhi\n-0.02 0.02 zlo zhi\n\nAtoms # sphere\n\n"
+                                  << atoms.str() << "\nVelocities\n\n" << velocities.str();
+  std::string first;
+  for (const char* threads : {"1", "2"}) {
+    SCOPED_TRACE(std::string("threads ") + threads);
+    ASSERT_EQ(study(d, {"drum", "--preset", "demo", "--initial", (d / "bed.data").string(), "--time", "0.02",
+                        "--sample", "0.01", "--threads", threads}),
+              0)
+        << slurp(d / "study.out");
+    const std::string out = slurp(d / "study.out");
+    EXPECT_NE(out.find("as it is (no settling): 12 small, 12 large, densities 650 and 1300 kg/m^3"), std::string::npos)
+        << out;
+    EXPECT_EQ(out.find("settled in"), std::string::npos) << out;
+    // The first row is the file's state: its kinetic energy per particle (4 significant digits).
+    char expected[64];
+    std::snprintf(expected, sizeof expected, "   0.000 %11.4g", ke / n);
+    EXPECT_NE(out.find(expected), std::string::npos) << expected << "\n" << out;
+    const std::string hash = out.substr(out.rfind("state_hash"));
+    if (first.empty())
+      first = hash;
+    else
+      EXPECT_EQ(hash, first);  // the same bits on 1 and 2 threads
+  }
+  // Bad input: exit 2, naming the option and the file.
+  const std::pair<std::vector<std::string>, std::string> bad[] = {
+      {{"--ratio", "2"}, "--ratio with --initial: the data file gives the particles"},
+      {{"--seed", "3"}, "--seed with --initial: the data file gives the particles"},
+      {{"--params", (d / "none.txt").string()}, "--initial with --params"},
+  };
+  for (const auto& [options, message] : bad) {
+    std::vector<std::string> a = {"drum", "--initial", (d / "bed.data").string()};
+    a.insert(a.end(), options.begin(), options.end());
+    EXPECT_EQ(study(d, a, "bad.out"), 2) << slurp(d / "bad.out");
+    EXPECT_NE(slurp(d / "bad.out").find(message), std::string::npos) << slurp(d / "bad.out");
+  }
+  EXPECT_EQ(study(d, {"drum", "--initial", (d / "missing.data").string()}, "bad.out"), 2);
+  EXPECT_NE(slurp(d / "bad.out").find("--initial = " + (d / "missing.data").string() + ": "), std::string::npos)
+      << slurp(d / "bad.out");
+  // A centre beyond the mantle (x = 30 mm in a drum of radius 17.5 mm).
+  std::ofstream(d / "far.data") << "far\n\n2 atoms\n2 atom types\n\n-0.04 0.04 xlo xhi\n"
+                                << "-0.04 0.04 ylo yhi\n-0.04 0.04 zlo zhi\n\nAtoms # sphere\n\n"
+                                << "1 1 0.002 650 0.03 0 0\n2 2 0.003 1300 0 0 0\n";
+  EXPECT_EQ(study(d, {"drum", "--preset", "demo", "--initial", (d / "far.data").string()}, "bad.out"), 2);
+  EXPECT_NE(slurp(d / "bad.out").find("lies outside the drum of --preset demo (radius 0.0175 m"), std::string::npos)
+      << slurp(d / "bad.out");
+}
+
 // Issue 10: `study drum` steps with the worker's loop (study/run_loop.h), so a study's run
 // replayed by `study drum --params` records the same samples and ends in the same bits.
 TEST(StudyDrum, ReplaysAStudyRunToTheSameStateHash) {
