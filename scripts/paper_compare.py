@@ -32,7 +32,7 @@ CORE_MARGIN = 3.0     # a core of large spheres: contrast beyond 3 spreads of it
 CORE_MIN_SHARE = 0.05  # ... and at least 5 % large volume in the core region
 CORE_SHUFFLES = 200   # relabellings of a cross-section for that null
 SNAPSHOT_TOLERANCE = 0.25  # [s] a snapshot stands for a paper time when this close to it
-LAMMPS_ANGLE = 28.0   # [degree] the paper's model in LAMMPS (design/PHYSICS.md), for reference
+LAMMPS_ANGLE = 28.0   # [degree] the paper's model in LAMMPS (design/PHYSICS.md), when no side-by-side run is given
 ANGLE_TOLERANCE = 2.0  # [degree]
 PAPER_TIMES = (1.3, 10.3, 30.5)  # [s] the rows of Fig. 4
 BOUNDARY_DRAWS = 4000  # Monte Carlo draws for the boundary's uncertainty
@@ -531,7 +531,24 @@ def summarize_section(sec, panels):
 
 # ---- the comparison ------------------------------------------------------------------------------
 
-def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES):
+def read_angle_reference(path):
+    """The summary.json of scripts/angle_side_by_side: segwave and LAMMPS from the same bed, both
+    angles by segwave's free-surface fit. Refused, naming the file and key, when it is not one."""
+    try:
+        doc = json.loads(pathlib.Path(path).read_text())
+    except (OSError, ValueError) as e:
+        fail(f"--angle-reference {path}: cannot be read as JSON ({e})")
+    for code in ("lammps", "segwave"):
+        for key in ("mean_deg", "se_deg", "frames"):
+            v = (doc.get(code) or {}).get(key) if isinstance(doc, dict) else None
+            if not finite(v):
+                fail(f"--angle-reference {path}: {code}.{key} = {json.dumps(v)}: not a number; allowed: "
+                     "the summary.json that scripts/angle_side_by_side writes")
+    return doc
+
+
+def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES, angle_reference=None):
+    """angle_reference: read_angle_reference's dict, or None (the angle against LAMMPS_ANGLE)."""
     items, tables = [], {}
     interval = nan
     key0 = runs_at(study.db, study.ratios[0])[0][0]
@@ -729,18 +746,38 @@ def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES):
             v, u = combine_estimates([p[0] for p in per], [p[2] for p in per])
             angles.append({"ratio": r, "mean": v, "u": u, "sd_in_time": mean([p[1] for p in per]), "runs": len(per)})
     tables["angle_of_repose"] = angles
+    if angle_reference is not None:
+        ref, ref_u = angle_reference["lammps"]["mean_deg"], angle_reference["lammps"]["se_deg"]
+        ref_text = (f"the paper's model run in LAMMPS from the reference bed (ratio 0.5), its frames read by "
+                    f"segwave's free-surface fit: {ref:.2f} ± {ref_u:.2f} degree (angle_side_by_side.json)")
+    else:
+        ref, ref_u = LAMMPS_ANGLE, 0.0
+        ref_text = f"the paper's model run in LAMMPS ({LAMMPS_ANGLE:g} degree, design/PHYSICS.md)"
     if angles:
         means = [a["mean"] for a in angles]
         overall = mean(means)
         u = max(sd(means) / math.sqrt(len(means)) if len(means) > 1 else 0.0,
                 math.sqrt(sum(a["u"] ** 2 for a in angles if finite(a["u"]))) / len(angles))
         items.append(Item("angle_of_repose.mean", "the dynamic angle of repose agrees with experiment (the model was tuned so; no value in the paper)",
-                          LAMMPS_ANGLE, overall, u, "degree",
-                          "agrees" if abs(overall - LAMMPS_ANGLE) <= ANGLE_TOLERANCE + SIGNIFICANT * u else "differs",
-                          f"within {ANGLE_TOLERANCE:g} degree (+{SIGNIFICANT:g} u) of the paper's model run in LAMMPS ({LAMMPS_ANGLE:g} degree, design/PHYSICS.md)",
+                          ref, overall, u, "degree",
+                          "agrees" if abs(overall - ref) <= ANGLE_TOLERANCE + SIGNIFICANT * math.hypot(u, ref_u) else "differs",
+                          f"within {ANGLE_TOLERANCE:g} degree (+{SIGNIFICANT:g} combined u) of {ref_text}",
                           "mean over the ratios of the plateau-window mean angle of repose of each ratio",
                           spread_over_ratios=sd(means), min=min(means), max=max(means),
                           sd_in_time=mean([a["sd_in_time"] for a in angles])))
+    if angle_reference is not None:
+        a = angle_reference
+        d, du = a["segwave"]["mean_deg"] - a["lammps"]["mean_deg"], math.hypot(a["segwave"]["se_deg"], a["lammps"]["se_deg"])
+        items.append(Item("angle_of_repose.same_bed", "the paper's model: segwave against LAMMPS on the same scene (not in the paper)",
+                          0.0, d, du, "degree",
+                          "agrees" if abs(d) <= SIGNIFICANT * du else "differs",
+                          f"the difference within {SIGNIFICANT:g} combined standard errors of zero",
+                          "segwave's mean angle minus LAMMPS's over the frames from "
+                          f"{a.get('from_s', nan):g} to {a.get('to_s', nan):g} s, both from the reference deck's settled bed "
+                          "(scripts/angle_side_by_side); standard errors of the frame means (frames "
+                          f"{a.get('every_s', nan):g} s apart)",
+                          segwave=a["segwave"]["mean_deg"], lammps=a["lammps"]["mean_deg"],
+                          frames=[a["segwave"]["frames"], a["lammps"]["frames"]]))
 
     # Fig. 4.
     fig4 = fig4_measures(study, study_bin, wave_ratio, fig4_times)
@@ -857,7 +894,8 @@ def write_outputs(out_dir, study, items, tables, interval, wave_ratio, rise_rati
            "database": study.file.name, "sample_interval": interval, "wave_ratio": wave_ratio, "rise_ratio": rise_ratio,
            "criteria": {"near_zero": NEAR_ZERO, "about": ABOUT, "significant": SIGNIFICANT, "pronounced": PRONOUNCED,
                         "surface_share": SURFACE_SHARE, "core_margin": CORE_MARGIN, "core_min_share": CORE_MIN_SHARE,
-                        "core_shuffles": CORE_SHUFFLES, "angle_reference": LAMMPS_ANGLE, "angle_tolerance": ANGLE_TOLERANCE},
+                        "core_shuffles": CORE_SHUFFLES, "angle_reference_without_side_by_side": LAMMPS_ANGLE,
+                        "angle_tolerance": ANGLE_TOLERANCE},
            "items": [i.d for i in items], "tables": without_tracks(tables)}
     write_atomic(out_dir / "comparison.json", json.dumps(clean(doc), indent=1, sort_keys=False) + "\n")
     buf = io.StringIO()
@@ -949,9 +987,13 @@ def main(argv=None):
     ap.add_argument("--rise-ratio", type=float, default=2.0, help="ratio of Fig. 3(a) (default 2)")
     ap.add_argument("--fig4-times", type=float, nargs=3, default=PAPER_TIMES, metavar="T",
                     help="the three times of Fig. 4's rows [s] (default 1.3 10.3 30.5, the paper's)")
+    ap.add_argument("--angle-reference", metavar="JSON",
+                    help="scripts/angle_side_by_side's summary.json: the angle against LAMMPS from the same bed "
+                         f"(default: against {LAMMPS_ANGLE:g} degree)")
     args = ap.parse_args(argv)
     study = Study(args.results)
-    items, tables, interval = compare(study, args.study, args.wave_ratio, args.rise_ratio, args.fig4_times)
+    ref = read_angle_reference(args.angle_reference) if args.angle_reference else None
+    items, tables, interval = compare(study, args.study, args.wave_ratio, args.rise_ratio, args.fig4_times, ref)
     write_outputs(args.out, study, items, tables, interval, args.wave_ratio, args.rise_ratio)
     for i in items:
         d = i.d

@@ -12,6 +12,7 @@ Exit 77 (skipped) when /usr/bin/python3 lacks numpy, matplotlib or h5py (scripts
 import csv
 import hashlib
 import json
+import math
 import os
 import pathlib
 import shutil
@@ -109,7 +110,12 @@ def synthetic():
     truth = json.loads((study / "truth.json").read_text())
     out = work / "paper"
     before = digest(study)
-    run([study, "--out", out])
+    # The angle's reference: a side-by-side summary (scripts/angle_side_by_side's summary.json).
+    angle = work / "angle.json"
+    angle.write_text(json.dumps({"from_s": 0.5, "to_s": 2.0, "every_s": 0.25,
+                                 "segwave": {"frames": 7, "mean_deg": 30.0, "sd_deg": 0.5, "se_deg": 0.2},
+                                 "lammps": {"frames": 7, "mean_deg": 29.5, "sd_deg": 0.5, "se_deg": 0.2}}))
+    run([study, "--out", out, "--angle-reference", angle])
     check(digest(study) == before, "the source study is untouched")
     figures = ["fig2.png", "fig3a_ratio2_q.png", "fig3a_ratio2_q_excess.png", "fig3b_ratio0.5_q.png",
                "fig3b_ratio0.5_q_excess.png", "front.png", "c_large.png", "angle_of_repose.png", "fig4.png"]
@@ -168,6 +174,13 @@ def synthetic():
     for a in doc["tables"]["angle_of_repose"]:
         check(near(a["mean"], truth["angle_of_repose"][f"{a['ratio']:g}"], 0.15), f"angle at {a['ratio']:g} within 0.15 degree")
 
+    same_bed, mean_angle = items["angle_of_repose.same_bed"], items["angle_of_repose.mean"]
+    check(near(same_bed["value"], 0.5, 1e-12) and near(same_bed["uncertainty"], math.hypot(0.2, 0.2), 1e-12)
+          and same_bed["verdict"] == "agrees", "same bed: 30.0 - 29.5 = 0.5 within 2 x 0.28 degree: agrees")
+    check(mean_angle["paper_value"] == 29.5 and "angle_side_by_side.json" in mean_angle["criterion"],
+          "the angle is judged against the side-by-side LAMMPS value")
+    check((out / "angle_side_by_side.json").read_text() == angle.read_text(), "the reference is copied into the output")
+
     # Fig. 4.
     f4 = doc["tables"]["fig4"]["runs"][0]
     check([f4["rows"][k]["requested_time"] for k in range(3)] == [1.3, 10.3, 30.5] and
@@ -196,8 +209,18 @@ def synthetic():
     c = digest(out)
     check(all(a[n] == c.get(n) for n in a if n != "manifest.json"), "regenerated in place: every file as it was")
 
+    # Without a reference (none given, none committed, or 'none'): against 28 degree, no same-bed item.
+    run([study, "--out", work / "no-angle", "--no-figures", "--angle-reference", "none"])
+    plain = {i["id"]: i for i in json.loads((work / "no-angle" / "comparison.json").read_text())["items"]}
+    check(plain["angle_of_repose.mean"]["paper_value"] == 28.0 and "angle_of_repose.same_bed" not in plain
+          and not (work / "no-angle" / "angle_side_by_side.json").exists(), "--angle-reference none: against 28 degree")
+
     # Refusals: a target the pipeline did not write, a source that is none, schema 1, a failure half-way.
     before = digest(study)
+    (work / "bad-angle.json").write_text(json.dumps({"lammps": {"mean_deg": "thirty"}}))
+    res = run([study, "--out", work / "bad-angle-out", "--angle-reference", work / "bad-angle.json"], want_ok=False)
+    check("lammps.mean_deg = \"thirty\": not a number" in res.stderr and not (work / "bad-angle-out").exists(),
+          "a reference that is not a side-by-side summary is refused, naming the key, and nothing is written")
     res = run([study, "--out", study], want_ok=False)
     check(res.returncode != 0 and "output directory" in res.stderr and digest(study) == before,
           f"refuses to write into a study's output directory, which stays untouched ({res.stderr.strip()})")
