@@ -547,6 +547,38 @@ def read_angle_reference(path):
     return doc
 
 
+def settled_beds(study):
+    """Every done run's settled bed, its sample at t = 0: bed height and interface width (the
+    issue's "equally settled bed"), the mean kinetic energy per particle left, and from it the
+    speed sqrt(2 E / m) with m the mean particle mass (a bound on the rms translational speed:
+    rotation is in E), against the settle criterion's threshold settle_speed_fraction x
+    sqrt(g d_small), which does not depend on the densities."""
+    rows = []
+    for r in study.ratios:
+        for key in study.done_runs(r):
+            t, v = sample_arrays(study.db, key, ("bed_height", "interface_width", "kinetic_energy"))
+            if not len(t) or t[0] != 0:
+                continue
+            _, _, prof = profile_arrays(study.db, key, ("n_small", "n_large"))
+            p = run_params(study.db, key)
+            try:
+                d_s, d_l = float(p["scene.small.diameter"]), float(p["scene.large.diameter"])
+                rho_s, rho_l = float(p["scene.small.density"]), float(p["scene.large.density"])
+                threshold = float(p["scene.settle_speed_fraction"]) * math.sqrt(float(p["drum.gravity"]) * d_s)
+            except (KeyError, ValueError):
+                continue
+            n_s, n_l = float(sum(prof["n_small"][0])), float(sum(prof["n_large"][0]))
+            m_mean = (n_s * rho_s * d_s ** 3 + n_l * rho_l * d_l ** 3) * math.pi / 6 / (n_s + n_l)
+            ke = float(v["kinetic_energy"][0])
+            rows.append({"ratio": r, "key": key, "replica": study.replica(key),
+                         "bed_height_mm": 1e3 * float(v["bed_height"][0]),
+                         "interface_width_mm": 1e3 * float(v["interface_width"][0]),
+                         "kinetic_energy_per_particle": ke,
+                         "speed_from_energy": math.sqrt(2 * ke / m_mean) if ke >= 0 else nan,
+                         "settle_threshold": threshold})
+    return rows
+
+
 def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES, angle_reference=None):
     """angle_reference: read_angle_reference's dict, or None (the angle against LAMMPS_ANGLE)."""
     items, tables = [], {}
@@ -736,6 +768,29 @@ def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES, an
                           "max over t of the mean q_excess over the large half's slices, over the same of the small half",
                           significant_share=[l["significant_share"] for l in lg],
                           arrival_high_cap=[l["arrival_time"] for l in lg], ratio=wave_ratio))
+
+    # The settled beds: equal for every ratio?
+    beds = settled_beds(study)
+    tables["settled_bed"] = beds
+    if beds:
+        h = [b["bed_height_mm"] for b in beds]
+        w = [b["interface_width_mm"] for b in beds if finite(b["interface_width_mm"])]
+        quiet = [b["speed_from_energy"] / b["settle_threshold"] for b in beds]
+        items.append(Item("settled_bed.height", "every ratio starts from an equally settled bed (the issue; the paper says "
+                          "nothing of its preparation)", None, mean(h), max(h) - min(h), "mm", "reported",
+                          "the spread (max - min over the runs) is the uncertainty",
+                          "bed_height of the t = 0 sample (the free surface's height above the axis at the centre), "
+                          "mean over the done runs", min=min(h), max=max(h), runs=len(h)))
+        items.append(Item("settled_bed.interface_width", "a sharp interface at z = 0 (the paper's initial condition)", None,
+                          mean(w) if w else nan, (max(w) - min(w)) if w else nan, "mm", "reported",
+                          "the spread (max - min over the runs) is the uncertainty",
+                          "interface_width of the t = 0 sample (c_large from 0.1 to 0.9 along z), mean over the done runs",
+                          min=min(w) if w else nan, max=max(w) if w else nan))
+        items.append(Item("settled_bed.quiet", "settled: the residual motion against the density-independent criterion",
+                          None, max(quiet), nan, "", "reported",
+                          "below 1: every bed's residual speed is under the settle threshold",
+                          "the largest over the runs of sqrt(2 E / m_mean) (E the kinetic energy per particle at t = 0, "
+                          "rotation included: a bound on the rms speed) over settle_speed_fraction x sqrt(g d_small)"))
 
     # The angle of repose.
     angles = []

@@ -264,6 +264,16 @@ def tiny_study():
           "fig4_sections.csv: the two small-half slices of each snapshot")
     check({i["id"] for i in doc["items"]} >= {"fig4.core_near_interface_1.3", "fig4.no_large_at_surface_1.3", "fig4.no_core_30.5"},
           "Fig. 4's items from real snapshots")
+    # The settled beds (t = 0 samples) of the sweep's two runs: inside the drum, an interface, and
+    # the threshold of tiny.toml's criterion: 0.03 x sqrt(9.81 m/s^2 x 2 mm), whatever the density.
+    beds = doc["tables"]["settled_bed"]
+    check(sorted(b["ratio"] for b in beds) == [0.5, 2.0], "a settled bed per done run of the sweep")
+    check(all(-10 < b["bed_height_mm"] < 10 and 0 < b["interface_width_mm"] < 20 and b["speed_from_energy"] > 0 and
+              near(b["settle_threshold"], 0.03 * math.sqrt(9.81 * 0.002), 1e-12) for b in beds),
+          "each bed: height inside the 10 mm drum, an interface narrower than the drum, residual motion, the threshold")
+    items = {i["id"]: i for i in doc["items"]}
+    check(near(items["settled_bed.height"]["value"], sum(b["bed_height_mm"] for b in beds) / 2, 1e-12) and
+          items["settled_bed.height"]["verdict"] == "reported", "settled_bed.height: the mean over the runs, reported")
     res = run([d / "tiny.toml", "--out", d / "paper-default"])
     check("skipped fig4.png" in res.stdout, "no snapshots near the paper's times: Fig. 4 skipped, and said so")
     skipped = json.loads((d / "paper-default" / "manifest.json").read_text())["skipped"]
