@@ -36,6 +36,9 @@ int cmd_run(const std::vector<std::string>& args) {
       ("stop-timeout", po::value(&o.stop_timeout)->default_value(o.stop_timeout),
        "after SIGINT / SIGTERM, kill the workers that have not checkpointed within this many seconds "
        "(0 = wait for them; a second ^C or SIGQUIT kills them at once)")
+      ("widen-min", po::value(&o.widen_min_seconds)->default_value(o.widen_min_seconds),
+       "at the tail, when nothing is queued and threads idle: the running run with the longest way to go, "
+       "if more than this many seconds, checkpoints and resumes on them too (inf = never)")
       ("allow-version-change", po::bool_switch(&o.allow_version_change),
        "resume runs checkpointed by another build (version, git commit or build flags)")
       ("executor", po::value(&o.executor)->default_value(o.executor),

@@ -48,6 +48,10 @@ class Executor {
   virtual std::size_t active() const = 0;
   // Runs whose worker runs now.
   virtual std::vector<std::size_t> running() const = 0;
+  // Asks this run's worker (one of running()) to checkpoint and stop with SIGUSR1, so that the
+  // manager can start it again with other resources (more threads: results never depend on
+  // them). False where the executor cannot, or the worker was asked to stop already.
+  virtual bool checkpoint_and_stop(std::size_t run) = 0;
   // Whether a worker that died without an answer (killed, crashed) is the manager's to restart
   // (local), or the executor's own business (Slurm requeues on node failure).
   virtual bool manager_restarts_dead_workers() const = 0;

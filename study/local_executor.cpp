@@ -136,6 +136,16 @@ class LocalExecutor final : public Executor {
     return out;
   }
 
+  bool checkpoint_and_stop(std::size_t run) override {
+    for (Worker& w : workers_)
+      if (w.run == run && !w.stop_sent) {
+        kill(w.pid, SIGUSR1);
+        w.stop_sent = true;
+        return true;
+      }
+    return false;
+  }
+
   bool manager_restarts_dead_workers() const override { return true; }
 
  private:

@@ -115,6 +115,9 @@ int run_study(const ManagerOptions& o) {
   if (threads < 1) throw std::invalid_argument("--threads = " + std::to_string(threads) + ": must be >= 1");
   if (!(o.stop_timeout >= 0) || !std::isfinite(o.stop_timeout))
     throw std::invalid_argument("--stop-timeout = " + format_g(o.stop_timeout, 6) + ": must be >= 0 [s] (0 = none)");
+  if (!(o.widen_min_seconds >= 0) || std::isnan(o.widen_min_seconds))
+    throw std::invalid_argument("--widen-min = " + format_g(o.widen_min_seconds, 6) +
+                                ": must be >= 0 [s] (inf = never widen)");
   const bool slurm = o.executor == "slurm";
   if (!slurm && o.executor != "local")
     throw std::invalid_argument("--executor = \"" + o.executor + "\": allowed: local, slurm");
@@ -218,9 +221,12 @@ int run_study(const ManagerOptions& o) {
   const auto timed_out = [&] {
     return stopping() && o.stop_timeout > 0 && elapsed() - stop_requested_at > o.stop_timeout;
   };
+  // The threads each run's worker was started with, and the run being restarted on more
+  // (widened_to > 0): see "The tail" below.
+  std::vector<int> run_threads(n_runs, threads), widened_to(n_runs, 0);
   const auto resume = [&](std::size_t k) {
     ++retries[k];
-    executor->submit({{k, job_of(sweep, k, threads, o.allow_version_change)}}, /*first=*/true);
+    executor->submit({{k, job_of(sweep, k, run_threads[k], o.allow_version_change)}}, /*first=*/true);
   };
   bool watching_stopped = false;
 
@@ -247,6 +253,8 @@ int run_study(const ManagerOptions& o) {
       }
       const Ingested rs = cat.ingest(k);
       const WorkerEnd& end = e.end;
+      const int widen = widened_to[k];  // asked to checkpoint for more threads; whatever the end, asked no more
+      widened_to[k] = 0;
       // A worker that answered a stop signal exits 128 + that signal after its checkpoint.
       const bool answered_stop = end.how == WorkerEnd::How::exited &&
                                  (end.code == 128 + SIGTERM || end.code == 128 + SIGINT || end.code == 128 + SIGUSR1);
@@ -258,6 +266,11 @@ int run_study(const ManagerOptions& o) {
       } else if (stopping()) {
         status[k] = RunStatus::interrupted;
         cat.set_status(k, RunStatus::interrupted, "");
+      } else if (widen > 0 && answered_stop) {
+        // Checkpointed at the manager's request: on with more threads, from that checkpoint.
+        run_threads[k] = widen;
+        executor->submit({{k, job_of(sweep, k, run_threads[k], o.allow_version_change)}}, /*first=*/true);
+        event("resuming " + describe(k) + " on " + std::to_string(run_threads[k]) + " threads");
       } else if (answered_stop) {
         // Stopped by a signal the manager did not send (an administrator, the OOM guard, a
         // service manager, Slurm): it checkpointed; the next `study run` continues it.
@@ -294,6 +307,33 @@ int run_study(const ManagerOptions& o) {
       }
     }
     if (executor->active() == 0) break;
+    // The tail: nothing is queued and fewer runs than --jobs are left, so threads of the budget
+    // (--jobs x --threads) idle. The run with the longest way to go is asked to checkpoint and
+    // is resumed on them (the bits never depend on the thread count); once at a time, only for a
+    // run past settling with more than --widen-min seconds to go.
+    if (!slurm && !stopping() && std::none_of(widened_to.begin(), widened_to.end(), [](int t) { return t > 0; })) {
+      const std::vector<std::size_t> now = executor->running();
+      int used = 0;
+      for (std::size_t k : now) used += run_threads[k];
+      const int spare = jobs * threads - used;
+      if (spare > 0 && !now.empty() && executor->active() == now.size()) {
+        std::size_t best = n_runs;
+        double best_eta = o.widen_min_seconds;
+        for (std::size_t k : now) {
+          const std::optional<Progress> p = read_progress(cat.run_dir(k));
+          if (p && p->phase == Phase::running && std::isfinite(p->eta_s) && p->eta_s > best_eta) {
+            best = k;
+            best_eta = p->eta_s;
+          }
+        }
+        if (best < n_runs && executor->checkpoint_and_stop(best)) {
+          widened_to[best] = run_threads[best] + spare;
+          event("widening " + describe(best) + ": " + std::to_string(spare) + " idle thread(s) and about " +
+                format_duration(best_eta) + " to go; it checkpoints and resumes on " +
+                std::to_string(widened_to[best]) + " threads (the same results)");
+        }
+      }
+    }
     // The database under us deleted or replaced: it is a catalogue of the run directories, so
     // open the file now there (or a new one) and ingest everything again.
     if (elapsed() - last_db_check > 1.0) {

@@ -16,6 +16,10 @@ struct ManagerOptions {
   bool allow_version_change = false;
   int max_retries = 3;               // restarts of a worker that died without an answer
   double stop_timeout = 0;           // after a stop request, kill the workers after this many s (0 = never)
+  // The tail: when nothing is queued and threads of the budget (jobs x threads) idle, the
+  // running run with the longest estimated time to go, if more than this [s], checkpoints and
+  // resumes on them (local executor only; inf = never).
+  double widen_min_seconds = 600;
   std::string executor = "local";    // "local" or "slurm"
   SlurmOptions slurm;                // with executor "slurm" (jobs and threads are set from above)
   bool wait = false;                 // slurm: watch the tasks and ingest until they have ended

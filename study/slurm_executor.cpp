@@ -464,6 +464,9 @@ class SlurmExecutor final : public Executor {
       if (on) out.push_back(run);
     return out;
   }
+  // A task's resources are its allocation's: it is not restarted with others.
+  bool checkpoint_and_stop(std::size_t) override { return false; }
+
   bool manager_restarts_dead_workers() const override { return false; }
 
  private:

@@ -343,6 +343,62 @@ TEST(Study, ReplicasAddedToAFinishedSweepRunAfterEveryPointHasOneAndTheOldRunsSt
   EXPECT_EQ(keys, 3);
 }
 
+// The tail: when one run is left and a slot idles, the manager has it checkpoint and resume on
+// the idle thread too; its results are the bits of the same run on one thread throughout.
+TEST(Study, ALoneRunAtTheTailResumesOnTheIdleThreadsToTheSameBits) {
+  // Ratio 3 has 3.5x fewer steps than ratio 0.25 (dt grows with the small mass): it ends first,
+  // and ratio 0.25 has most of its way to go.
+  const fs::path d = study_dir("widen", "density_ratio = [0.5, 1.0, 2.0]", "density_ratio = [0.25, 3.0]");
+  std::string text = slurp(d / "tiny.toml");
+  text.replace(text.find("duration = 0.05"), 15, "duration = 0.4");
+  std::ofstream(d / "tiny.toml") << text;
+  ASSERT_EQ(study(d, {"run", (d / "tiny.toml").string(), "--jobs", "2", "--threads", "1", "--widen-min", "0"}), 0)
+      << slurp(d / "study.out");
+  const std::string out = slurp(d / "study.out");
+  EXPECT_EQ(e2e::count_of(out, "widening run "), 1) << out;
+  EXPECT_NE(out.find("(ratio 0.25, replica 0): 1 idle thread(s) and about "), std::string::npos) << out;
+  EXPECT_EQ(e2e::count_of(out, "resuming run "), 1) << out;
+  EXPECT_NE(out.find("(ratio 0.25, replica 0) on 2 threads"), std::string::npos) << out;
+  EXPECT_LT(out.find("done run"), out.find("widening run")) << out;  // ratio 3 first, then the tail
+  EXPECT_EQ(out.find("stopped from outside"), std::string::npos) << out;
+  // The widened run: its log shows the checkpoint and the resume; its final state is the bits of
+  // the same run stepped on one thread from start to end (study drum replays it).
+  fs::path run;
+  for (const auto& e : fs::directory_iterator(d / "tiny-results" / "runs"))
+    if (read_params_file(e.path() / "params.txt").scene.species[0].density == 0.25 * 1300.0) run = e.path();
+  ASSERT_FALSE(run.empty());
+  const std::string log = slurp(run / "run.log");
+  EXPECT_NE(log.find("interrupted: SIGUSR1"), std::string::npos) << log;
+  EXPECT_NE(log.find("resumed from step"), std::string::npos) << log;
+  const SimulationParams params = read_params_file(run / "params.txt");
+  const SimulationState final_state = read_checkpoint(CheckpointStore(run).list().back(), params_hash(params));
+  EXPECT_NEAR(final_state.time, 0.4, 1e-4) << "a done run ends at its duration";
+  ASSERT_EQ(study(d, {"drum", "--params", (run / "params.txt").string(), "--time", "0.4", "--threads", "1"}, "drum.out"),
+            0)
+      << slurp(d / "drum.out");
+  EXPECT_NE(slurp(d / "drum.out").find("state_hash " + hex64(state_hash(final_state))), std::string::npos)
+      << hex64(state_hash(final_state)) << "\n" << slurp(d / "drum.out");
+  // The database records the widened writer (2 threads, from the newest checkpoint), the other 1.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((d / "tiny-results" / "results.sqlite").c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* q = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT key, threads, status FROM runs ORDER BY density_ratio", -1, &q, nullptr),
+            SQLITE_OK);
+  std::vector<std::string> rows;
+  while (sqlite3_step(q) == SQLITE_ROW)
+    rows.push_back(std::string(reinterpret_cast<const char*>(sqlite3_column_text(q, 0))) + " " +
+                   std::to_string(sqlite3_column_int(q, 1)) + " " + reinterpret_cast<const char*>(sqlite3_column_text(q, 2)));
+  sqlite3_finalize(q);
+  sqlite3_close(db);
+  EXPECT_EQ(rows, (std::vector<std::string>{run.filename().string() + " 2 done", rows.size() > 1 ? rows[1] : ""}));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].substr(16), " 1 done");
+  // Bad values are refused before anything runs.
+  EXPECT_EQ(study(d, {"run", (d / "tiny.toml").string(), "--widen-min", "-1"}, "bad.out"), 2);
+  EXPECT_NE(slurp(d / "bad.out").find("--widen-min = -1: must be >= 0 [s] (inf = never widen)"), std::string::npos)
+      << slurp(d / "bad.out");
+}
+
 TEST(Study, BadSweepIsExit2AndLeavesResultsUntouched) {
   const Reference& r = reference();
   const fs::path d = study_dir("bad", "duration = 0.05", "duraton = 0.05");
