@@ -775,7 +775,6 @@ def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES, an
     if beds:
         h = [b["bed_height_mm"] for b in beds]
         w = [b["interface_width_mm"] for b in beds if finite(b["interface_width_mm"])]
-        quiet = [b["speed_from_energy"] / b["settle_threshold"] for b in beds]
         items.append(Item("settled_bed.height", "every ratio starts from an equally settled bed (the issue; the paper says "
                           "nothing of its preparation)", None, mean(h), max(h) - min(h), "mm", "reported",
                           "the spread (max - min over the runs) is the uncertainty",
@@ -786,11 +785,16 @@ def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES, an
                           "the spread (max - min over the runs) is the uncertainty",
                           "interface_width of the t = 0 sample (c_large from 0.1 to 0.9 along z), mean over the done runs",
                           min=min(w) if w else nan, max=max(w) if w else nan))
-        items.append(Item("settled_bed.quiet", "settled: the residual motion against the density-independent criterion",
-                          None, max(quiet), nan, "", "reported",
-                          "below 1: every bed's residual speed is under the settle threshold",
-                          "the largest over the runs of sqrt(2 E / m_mean) (E the kinetic energy per particle at t = 0, "
-                          "rotation included: a bound on the rms speed) over settle_speed_fraction x sqrt(g d_small)"))
+        speeds = [b["speed_from_energy"] for b in beds]
+        items.append(Item("settled_bed.residual_speed", "settled: the motion left at t = 0, the same scale at every ratio",
+                          None, max(speeds), max(speeds) - min(speeds), "m/s", "reported",
+                          "the spread (max - min over the runs) is the uncertainty; the settle criterion itself "
+                          "(the unweighted rms translational speed below the threshold) is the engine's, checked "
+                          "every 200 steps while settling",
+                          "the largest over the runs of sqrt(2 E / m_mean), E the kinetic energy per particle at "
+                          "t = 0 (rotation included) and m_mean the mean particle mass: a mass-weighted speed "
+                          "scale, not the criterion read back",
+                          threshold=[b["settle_threshold"] for b in beds][0], min=min(speeds)))
 
     # The angle of repose.
     angles = []
