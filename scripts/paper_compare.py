@@ -933,6 +933,22 @@ def add_fig4_items(items, fig4):
                           [x["core"] for x in p], nan, "", "no data" if gone is None else ("agrees" if gone else "differs"),
                           "(e) and (f) have no core where (c) had one at 1.3 s", crit_core, core_near=s103["core_near"],
                           c_core=[x["c_core"] for x in p], **extra))
+    # The interface slice (the small-half slice touching z = 0), left out of the columns: in the
+    # study's beds (settled behind a divider) it holds no large centre at t = 0, so a core there
+    # is migration too. Reported beside the columns' verdicts, as a sensitivity.
+    rows = [by_row.get(i) for i in range(3)]
+    sections = {id(s): sec for s, sec in zip(run["summary"], run["sections"])}
+    at_interface = []
+    for s_ in rows:
+        sl = max(sections[id(s_)]["small_half"], key=lambda r: r["lo"]) if s_ else None
+        at_interface.append(None if sl is None else {"time": s_["time"], "z": sl["z"], "core": sl["core"],
+                                                     "c_core": sl["c_core"], "core_contrast_z": sl["core_contrast_z"],
+                                                     "n_large": sl["n_large"]})
+    if any(x is not None for x in at_interface):
+        items.append(Item("fig4.interface_slice_core", "a core near the initial interface (the slice next to z = 0, not one of the columns)",
+                          None, [x["core"] if x else None for x in at_interface], nan, "", "reported",
+                          "no verdict: a sensitivity of the columns' choice (docs/results-method.md, Fig. 4)", crit_core,
+                          rows=at_interface, **extra))
     s305 = by_row.get(2)
     if s305:
         items.append(Item("fig4.no_core_30.5", "t = 30.5 s: the whole core has dissolved, a well-mixed state throughout (g)-(i)", 0,

@@ -196,6 +196,11 @@ def synthetic():
               f"t = {t} s: the core reaches {far} (built {want['core_far']})")
         check((want["core_near"] is None and nearer is None) or near(nearer, want["core_near"], 1e-9),
               f"t = {t} s: the core starts at {nearer} (built {want['core_near']})")
+    # The interface slice [-5, 0] has a core exactly where the design's core reaches z = 0.
+    built = [truth["fig4"][t]["core_near"] is not None and near(truth["fig4"][t]["core_near"], 0.0, 1e-12)
+             for t in ("1.3", "10.3", "30.5")]
+    check(items["fig4.interface_slice_core"]["value"] == built and items["fig4.interface_slice_core"]["verdict"] == "reported",
+          f"the interface slice's core at 1.3, 10.3, 30.5 s as built: {built}")
     check(items["fig4.no_large_at_surface_1.3"]["value"] == 0 and items["fig4.no_large_at_surface_1.3"]["large_in_top"] == 0,
           "t = 1.3 s: no large sphere in the top layer of the small half, as built")
 
