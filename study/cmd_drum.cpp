@@ -8,10 +8,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <iostream>
 
 #include "cli_util.h"
+#include "format.h"
 #include "lammps_data.h"
 #include "observations.h"
 #include "number_text.h"
@@ -54,7 +58,7 @@ int cmd_drum(const std::vector<std::string>& args) {
   double ratio = 2.0, duration = 2.0, sample = 0.1, spc = 20.0, stiffness = 1.0;
   int threads = 0;
   uint64_t seed = 1;
-  std::string preset = "demo", integrator = "velocity_verlet", params_file, initial;
+  std::string preset = "demo", integrator = "velocity_verlet", params_file, initial, profile_file;
   const std::string integrator_choices = integrator_list(" | ");
   po::options_description desc("drum options");
   desc.add_options()
@@ -65,6 +69,9 @@ int cmd_drum(const std::vector<std::string>& args) {
       ("initial", po::value(&initial),
        "start from this LAMMPS data file (atom_style sphere: the reference deck's settled bed) in the preset's "
        "drum instead of placing and settling; species and densities are the file's (--ratio and --seed do not apply)")
+      ("profile", po::value(&profile_file),
+       "also write every sample's slices to this CSV file at the end: t, z and every per-slice observable "
+       "(as `study observe --format csv`, one row per sample and slice)")
       ("ratio", po::value(&ratio)->default_value(ratio), "density ratio rho_small / rho_large")
       ("time", po::value(&duration)->default_value(duration), "simulated time after rotation starts [s]")
       ("sample", po::value(&sample)->default_value(sample),
@@ -103,6 +110,13 @@ int cmd_drum(const std::vector<std::string>& args) {
   }
   p.numerics.threads = threads;
   validate(p);
+  // The profile file is opened (created) before any work, so that a path that cannot be written
+  // is refused at once, not after the run.
+  std::ofstream profile;
+  if (!profile_file.empty()) {
+    profile.open(profile_file, std::ios::binary | std::ios::trunc);
+    if (!profile) throw UsageError("--profile = " + profile_file + ": cannot be written (" + std::strerror(errno) + ")");
+  }
 
   const auto wall0 = std::chrono::steady_clock::now();
   const auto wall = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
@@ -157,6 +171,28 @@ int cmd_drum(const std::vector<std::string>& args) {
   run_sampled(sim, total_steps, p.observe.sample_interval, kDrumMaxChunk, hooks);
   // The final segregation profile q(z), as one row of the paper's Fig. 3.
   const ObservationLog& log = sim.state().observations;
+  if (profile.is_open()) {
+    profile << "t,z";
+    std::vector<std::size_t> per_slice;
+    for (std::size_t i = 0; i < kObservableCount; ++i)
+      if (kObservables[i].shape == ObservableShape::per_slice) {
+        per_slice.push_back(i);
+        profile << ',' << kObservables[i].name;
+      }
+    profile << '\n';
+    for (std::size_t m = 0; m < log.samples(); ++m)
+      for (std::size_t k = 0; k < log.slices(); ++k) {
+        profile << db::format_number(log.time[m]) << ',' << db::format_number(log.slice_z[k]);
+        for (std::size_t i : per_slice) {
+          const double v = log.columns[i][m * log.slices() + k];
+          profile << ',';
+          if (std::isfinite(v)) profile << db::format_number(v);
+        }
+        profile << '\n';
+      }
+    profile.flush();
+    if (!profile) throw std::runtime_error("--profile = " + profile_file + ": write failed");
+  }
   const std::size_t last = log.samples() - 1;
   std::printf("\nq(t = %.3f s, z):\n%10s %8s\n", log.time[last], "z [mm]", "q");
   for (std::size_t k = 0; k < log.slices(); ++k)

@@ -523,6 +523,37 @@ TEST(StudyDrum, StartsFromALammpsDataFileAsItIsAndDeterministically) {
     else
       EXPECT_EQ(hash, first);  // the same bits on 1 and 2 threads
   }
+  // --profile: every sample's slices; the t = 0 rows are the data file's, exactly as `study
+  // observe` reads the same file (the same seed and step for the floor).
+  ASSERT_EQ(study(d, {"drum", "--preset", "demo", "--initial", (d / "bed.data").string(), "--time", "0.02", "--sample",
+                      "0.01", "--threads", "1", "--profile", (d / "profile.csv").string()}),
+            0)
+      << slurp(d / "study.out");
+  ASSERT_EQ(study(d, {"observe", (d / "bed.data").string(), "--drum-radius", "0.0175", "--drum-length", "0.035",
+                      "--format", "csv"},
+                  "observe.out"),
+            0)
+      << slurp(d / "observe.out");
+  std::istringstream profile(slurp(d / "profile.csv")), observed(slurp(d / "observe.out"));
+  std::string header, row, expected_header;
+  std::getline(profile, header);
+  std::getline(observed, expected_header);
+  EXPECT_EQ(header, "t," + expected_header);  // t, z, then the per-slice observables in the registry's order
+  int rows = 0, at_zero = 0;
+  for (std::string want; std::getline(profile, row); ++rows)
+    if (row.rfind("0,", 0) == 0) {
+      ASSERT_TRUE(std::getline(observed, want)) << row;
+      EXPECT_EQ(row.substr(2), want);
+      ++at_zero;
+    }
+  EXPECT_EQ(at_zero, 7);     // the demo drum's 35 mm in 5 mm slices
+  EXPECT_EQ(rows, 3 * 7);    // samples at 0, 0.01, 0.02 s
+  EXPECT_EQ(study(d, {"drum", "--initial", (d / "bed.data").string(), "--profile", (d / "none" / "p.csv").string()},
+                  "bad.out"),
+            2);
+  EXPECT_NE(slurp(d / "bad.out").find("--profile = " + (d / "none" / "p.csv").string() + ": cannot be written"),
+            std::string::npos)
+      << slurp(d / "bad.out");
   // Bad input: exit 2, naming the option and the file.
   const std::pair<std::vector<std::string>, std::string> bad[] = {
       {{"--ratio", "2"}, "--ratio with --initial: the data file gives the particles"},
