@@ -422,6 +422,7 @@ class Loader {
   std::vector<double> read_ratios();
   int read_replicas() const;
   std::vector<int> read_more_replicas(const std::vector<double>& ratios, int replicas) const;
+  std::size_t ratio_index(const std::vector<double>& ratios, double x, Place p, const std::string& key) const;
   SimulationParams base_parameters() const;
   void expand(Sweep& s);
   void read_snapshot_ratios(Sweep& s, const std::vector<double>& ratios) const;
@@ -1076,19 +1077,25 @@ std::vector<int> Loader::read_more_replicas(const std::vector<double>& ratios, i
                                            std::to_string(replicas) + ")");
   const Place p = where("sweep.more_replicas_at");
   if (at->empty()) fail(p, "sweep.more_replicas_at = []: empty; allowed: " + find_key("sweep.more_replicas_at")->allowed);
-  std::string listed;
-  for (double r : ratios) listed += (listed.empty() ? "" : ", ") + show(r);
   std::vector<bool> named(ratios.size(), false);
   for (double x : *at) {
-    std::size_t i = 0;
-    while (i < ratios.size() && !(std::abs(ratios[i] - x) <= 1e-9 * ratios[i])) ++i;
-    if (i == ratios.size())
-      fail(p, "sweep.more_replicas_at: " + show(x) + " is not a density ratio of this sweep; allowed: " + listed);
+    const std::size_t i = ratio_index(ratios, x, p, "sweep.more_replicas_at");
     if (named[i]) fail(p, "sweep.more_replicas_at: " + show(x) + " appears twice; allowed: each ratio once");
     named[i] = true;
     counts[i] = replicas + static_cast<int>(*more);
   }
   return counts;
+}
+
+// The index of the sweep's ratio (ascending) that a value listed under `key` names: equal
+// within 1e-9 relative (a ratio written as 0.3 in one key and reached as 0.1 + 0.2 by a range in
+// another is the same ratio); a value that names none is refused with the sweep's ratios.
+std::size_t Loader::ratio_index(const std::vector<double>& ratios, double x, Place p, const std::string& key) const {
+  for (std::size_t i = 0; i < ratios.size(); ++i)
+    if (std::abs(ratios[i] - x) <= 1e-9 * ratios[i]) return i;
+  std::string listed;
+  for (double r : ratios) listed += (listed.empty() ? "" : ", ") + show(r);
+  fail(p, key + ": " + show(x) + " is not a density ratio of this sweep; allowed: " + listed);
 }
 
 // A TOML value of a key that check_type accepted, as the parameter table takes it.
@@ -1140,13 +1147,7 @@ void Loader::read_snapshot_ratios(Sweep& s, const std::vector<double>& ratios) c
   if (s.run.snapshot_times.empty() && !(s.run.snapshot_interval > 0))
     fail(p, "run.snapshot_ratios is set but no snapshots are: allowed with run.snapshot_times or "
             "run.snapshot_interval");
-  std::string listed;
-  for (double r : ratios) listed += (listed.empty() ? "" : ", ") + show(r);
-  for (double x : *only) {
-    const bool known = std::any_of(ratios.begin(), ratios.end(), [&](double r) { return std::abs(r - x) <= 1e-9 * r; });
-    if (!known)
-      fail(p, "run.snapshot_ratios: " + show(x) + " is not a density ratio of this sweep; allowed: " + listed);
-  }
+  for (double x : *only) ratio_index(ratios, x, p, "run.snapshot_ratios");
   s.run.snapshot_ratios = *only;
 }
 
