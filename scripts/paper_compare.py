@@ -27,6 +27,7 @@ NEAR_ZERO = 0.05      # q_excess_inf at or below this is "near zero" (region B)
 ABOUT = 0.25          # "about X" agrees within 25 % of X, widened by two uncertainties
 SIGNIFICANT = 2.0     # a difference, slope or speed counts when beyond 2 uncertainties
 PRONOUNCED = 0.5      # a wave is pronounced when its amplitude is at least half the small half's
+WAVE_GAP = 1.0        # [s] a wave missing for longer (and for more than one sample) has ended: its track stops
 SURFACE_SHARE = 0.2   # "no large particles at the surface": top-layer share <= 1/5 of the core's
 CORE_MARGIN = 3.0     # a core of large spheres: contrast beyond 3 spreads of its shuffled null ...
 CORE_MIN_SHARE = 0.05  # ... and at least 5 % large volume in the core region
@@ -241,6 +242,23 @@ def wave_cluster(order, lo, hi, qe, sig, side):
     return peak, outer, edge, order[a]
 
 
+def track_end(t, present, start, gap, interval):
+    """The last sample of the wave's track: from `start`, samples with a wave where no two
+    successive ones lie more than `gap` apart (the samples between them have none: the 3-sigma test
+    of a fading wave misses a sample now and then); half a sample interval of slack for the sample
+    times' rounding to whole steps. None without a start."""
+    if start is None:
+        return None
+    slack = 0.5 * interval if finite(interval) else 0.0
+    last = start
+    for i in range(start + 1, len(t)):
+        if present[i]:
+            if t[i] - t[last] > gap + slack:
+                break
+            last = i
+    return last
+
+
 def run_wave(study, key, interval):
     """The wave of one run in both halves (docs/results-method.md, "The wave")."""
     import numpy as np
@@ -263,12 +281,23 @@ def run_wave(study, key, interval):
         any_sig = np.array([c is not None for c in clusters])
         amp = qe[:, order].mean(axis=1)
         start = int(np.argmax(any_sig)) if any_sig.any() else None
-        arrival = next((i for i, c in enumerate(clusters) if c is not None and c[1] == end_slice), None)
+        # The wave's track: from its start while it does not vanish for longer than the gap; it
+        # arrives when a wave of its track includes the end slice. A wave that has vanished and a
+        # significant end slice later (a flicker of what is left) is no arrival: that one is
+        # reported as end_slice_wave (the first sample with any wave including the end slice).
+        gap = max(WAVE_GAP, 2 * interval) if finite(interval) else WAVE_GAP
+        track_last = track_end(t, any_sig, start, gap, interval)
+        arrival = next((i for i in range(start, track_last + 1) if clusters[i] is not None and clusters[i][1] == end_slice),
+                       None) if start is not None else None
+        end_wave = next((i for i, c in enumerate(clusters) if c is not None and c[1] == end_slice), None)
         end_sig = next((i for i in range(len(t)) if sig[i][end_slice]), None)  # whatever wave it belongs to
-        # Speed: the leading edge (and the peak) against time from the start to the arrival, over
-        # the samples whose wave spans two slices or more (within its only slice the edge is the
-        # slice's outer boundary whatever the tongue's length).
-        stop = arrival if arrival is not None else (int(np.flatnonzero(any_sig)[-1]) if any_sig.any() else None)
+        in_track = [i for i in range(start, (arrival if arrival is not None else track_last) + 1)
+                    if clusters[i] is not None] if start is not None else []
+        reach = (min if side == "small" else max)(clusters[i][2] for i in in_track) if in_track else nan
+        # Speed: the leading edge (and the peak) against time from the start to the arrival (or
+        # the track's end), over the samples whose wave spans two slices or more (within its only
+        # slice the edge is the slice's outer boundary whatever the tongue's length).
+        stop = arrival if arrival is not None else track_last
         idx = [i for i in range(start, stop + 1)
                if clusters[i] is not None and clusters[i][1] != clusters[i][3]] if start is not None else []
         edge_slope, edge_se, _ = line_fit([t[i] for i in idx], [clusters[i][2] for i in idx])
@@ -289,6 +318,10 @@ def run_wave(study, key, interval):
             "start_at_interface": bool(first and first[0] == order[0]) if start is not None else None,
             "start_z": float(z[first[0]]) if first else nan,
             "arrival_time": float(t[arrival]) if arrival is not None else nan,
+            "track_end_time": float(t[arrival if arrival is not None else track_last]) if start is not None else nan,
+            "reach": float(reach),
+            "cap_z": float(lo[end_slice] if side == "small" else hi[end_slice]),
+            "end_slice_wave": float(t[end_wave]) if end_wave is not None else nan,
             "end_slice_first_significant": float(t[end_sig]) if end_sig is not None else nan,
             "edge_speed": edge_slope, "edge_speed_se": edge_se,
             "peak_speed": peak_slope, "peak_speed_se": peak_se,
@@ -742,12 +775,26 @@ def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES, an
                           "(the wave: the contiguous run of significant slices around the half's largest q_excess)",
                           peak_speed=mean([s["peak_speed"] for s in sm]), ratio=wave_ratio))
         v, u = combine_times([s["arrival_time"] for s in sm], interval)
+        stalled = [s for s in sm if finite(s["start_time"]) and not finite(s["arrival_time"])]
         items.append(Item("wave.arrival", "the wave reaches the cylinder end cap at about t = 40 s", 40.0, v, u, "s",
-                          about(v, 40.0, u), f"about: within {ABOUT:.0%} of 40 s widened by {SIGNIFICANT:g} u",
-                          "first sample at which the wave includes the end slice at the low cap; the crossing lies within one "
-                          "sample interval before it", per_run=[s["arrival_time"] for s in sm],
+                          "differs" if stalled else about(v, 40.0, u),
+                          f"about: within {ABOUT:.0%} of 40 s widened by {SIGNIFICANT:g} u, in every run (a run whose wave "
+                          "ends before the cap differs)",
+                          "first sample at which the wave of the wave's track (from its start, not vanished for more than "
+                          f"{WAVE_GAP:g} s) includes the end slice at the low cap; the crossing lies within one sample "
+                          "interval before it; mean over the runs that arrive", per_run=[s["arrival_time"] for s in sm],
+                          track_end=[s["track_end_time"] for s in sm], reach=[s["reach"] for s in sm],
+                          end_slice_wave=[s["end_slice_wave"] for s in sm],
                           end_slice_first_significant=[s["end_slice_first_significant"] for s in sm],
                           recorded_front_arrival=[s["recorded_arrival_time"] for s in sm], ratio=wave_ratio))
+        reach = [s["reach"] for s in sm]
+        items.append(Item("wave.reach", "the wave travels from z = 0 to the cylinder end cap", mean([s["cap_z"] for s in sm]),
+                          mean(reach), sd(reach) / math.sqrt(len([r for r in reach if finite(r)]))
+                          if len([r for r in reach if finite(r)]) > 1 else nan, "m", "reported",
+                          "no verdict of its own (wave.arrival's): how far the wave got; the paper's value is the cap",
+                          "the outermost leading edge of the wave's track (to its arrival, else to its end), mean over the runs; "
+                          "u: the replica spread / sqrt(n)", per_run=reach, track_end=[s["track_end_time"] for s in sm],
+                          ratio=wave_ratio))
         v, u = combine_times([s["dissolved_time"] for s in sm], interval)
         final = [s["amplitude_final"] / s["amplitude_max"] if finite(s["amplitude_max"]) and s["amplitude_max"] > 0 else nan for s in sm]
         qe05, _ = val(wave_ratio, "q_excess_inf")

@@ -104,6 +104,54 @@ def check_outputs(out, ratios, runs_per_ratio, samples, slices, figures):
     return json.loads((out / "comparison.json").read_text())
 
 
+def wave_gaps(study, runs, dt):
+    """The wave's track (docs/results-method.md, "The wave"): on a copy of the synthetic study,
+    replica 0's wave is silenced in the small half for longer than the track's gap halfway to its
+    arrival (it ends there: no arrival, even though its end slice is reached later), replica 1's for
+    one sample only (a missed sample: it arrives as before)."""
+    import sqlite3
+    sys.path.insert(0, str(source / "scripts"))
+    import paper_compare
+    gapped = work / "gapped"
+    shutil.copytree(study, gapped)
+    db = sqlite3.connect(gapped / "results.sqlite")
+    keys = {rep: key for key, rep in db.execute("SELECT key, replica FROM runs WHERE abs(density_ratio - 0.5) < 1e-9")}
+    times = {}
+    for rep, key in keys.items():
+        times[rep] = [t for (t,) in db.execute("SELECT time FROM samples WHERE run_key = ? ORDER BY idx", (key,))]
+
+    def silence(rep, lo, hi):
+        idx = [i for i, t in enumerate(times[rep]) if lo < t <= hi]
+        db.executemany("UPDATE profile SET q = q_floor, q_excess = 0 WHERE run_key = ? AND sample_idx = ? AND z < 0",
+                       [(keys[rep], i) for i in idx])
+        return idx
+
+    s0, s1 = runs[0], runs[1]
+    cut = (s0["start_time"] + s0["arrival_time"]) / 2
+    long_gap = silence(0, cut, cut + paper_compare.WAVE_GAP + dt)  # 3 samples: 1.5 s between two with a wave
+    one = silence(1, (s1["start_time"] + s1["arrival_time"]) / 2, (s1["start_time"] + s1["arrival_time"]) / 2 + dt)
+    db.commit()
+    db.close()
+    check(len(long_gap) == 3 and len(one) == 1, "silenced: 3 samples of replica 0, 1 of replica 1")
+    out = work / "gapped-paper"
+    run([gapped, "--out", out, "--no-figures"])
+    doc = json.loads((out / "comparison.json").read_text())
+    items = {i["id"]: i for i in doc["items"]}
+    w = {r["replica"]: r["small"] for r in doc["tables"]["wave"]["runs"]}
+    last_before = max(t for t in times[0] if t <= cut)
+    check(w[0]["arrival_time"] is None and near(w[0]["track_end_time"], last_before, 1e-12)
+          and near(w[0]["end_slice_wave"], s0["arrival_time"], 1e-12),
+          f"replica 0: its track ends at {w[0]['track_end_time']} s (silenced after {last_before} s) and no arrival, "
+          f"though a wave includes the end slice at {w[0]['end_slice_wave']} s")
+    check(w[0]["reach"] > s0["reach"], f"replica 0: it got to {w[0]['reach']} m, short of the cap ({s0['reach']} m unsilenced)")
+    check(near(w[1]["arrival_time"], s1["arrival_time"], 1e-12), "replica 1: one missed sample, the same arrival")
+    a = items["wave.arrival"]
+    check(a["verdict"] == "differs" and near(a["value"], s1["arrival_time"], 1e-12) and a["per_run"][0] is None,
+          "wave.arrival: differs (one run's wave ends before the cap), the value from the run that arrives")
+    check(items["wave.reach"]["verdict"] == "reported" and near(items["wave.reach"]["paper_value"], -0.035, 1e-12),
+          f"wave.reach: reported, against the cap at {items['wave.reach']['paper_value']} m (the synthetic drum: L = 70 mm)")
+
+
 def synthetic():
     study = work / "study"
     subprocess.run([tool, "--paper", str(study)], check=True)
@@ -169,6 +217,9 @@ def synthetic():
         check((recorded is not None) == w["recorded_front_arrives"][rep],
               f"replica {rep}: the recorded front {'arrives' if w['recorded_front_arrives'][rep] else 'loses the detached wave'}")
     check(all(r["large"]["significant_share"] == 0 for r in doc["tables"]["wave"]["runs"]), "no wave in the right half")
+    check(all(near(s["track_end_time"], s["arrival_time"], 1e-12) for s in runs.values()),
+          "a wave that never vanishes: its track ends where it arrives")
+    wave_gaps(study, runs, dt)
 
     # The angle of repose: the design's mean per ratio (noise +-0.5 degree over 41 samples).
     for a in doc["tables"]["angle_of_repose"]:
