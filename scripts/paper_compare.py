@@ -341,6 +341,26 @@ def run_wave(study, key, interval):
     return out
 
 
+def end_slice_split(study, key):
+    """q_excess's plateau mean of one run over the two end slices (at the caps) and over the slices
+    between them: {"interior": (mean, block se), "low_cap": ..., "high_cap": ...}; None without a
+    window. The same window and block error as q_excess_inf (db/analysis.cpp)."""
+    import numpy as np
+    t, z, p = profile_arrays(study.db, key, ("q_excess",))
+    if len(t) == 0 or len(z) < 3:
+        return None
+    s = study.summary(key)
+    if s.get("window_start") is None:
+        return None
+    mask = window_mask(t, s["window_start"], s["window_end"] if s.get("window_end") is not None else math.inf)
+    qe = p["q_excess"][mask]
+    out = {}
+    for name, series in (("interior", np.nanmean(qe[:, 1:-1], axis=1)), ("low_cap", qe[:, 0]), ("high_cap", qe[:, -1])):
+        v = [float(x) for x in series]
+        out[name] = (mean(v), block_error(v))
+    return out
+
+
 def first_crossing(t, y, level):
     """First time y reaches level, interpolated linearly with the sample before; NaN if never."""
     import numpy as np
@@ -691,6 +711,26 @@ def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES, an
                               "q_excess_inf: the plateau q above the measured noise floor",
                               ratio=x["ratio"], q_inf=x["q_inf"]["value"], q_floor_inf=x["q_floor_inf"]["value"],
                               q_inf_minus_floor=x["q_inf"]["value"] - x["q_floor_inf"]["value"]))
+
+    # The end slices: what the caps add to region B's plateau (no verdict; the paper's q_inf is the
+    # whole length's).
+    split = []
+    for x in fig2:
+        per = [e for e in (end_slice_split(study, k) for k in study.done_runs(x["ratio"])) if e]
+        if per:
+            row = {"ratio": x["ratio"], "runs": len(per)}
+            for name in ("interior", "low_cap", "high_cap"):
+                row[name], row[name + "_u"] = combine_estimates([e[name][0] for e in per], [e[name][1] for e in per])
+            split.append(row)
+    tables["end_slices"] = split
+    for row in split:
+        if row["ratio"] < 0.8:
+            items.append(Item(f"region_b.interior@{row['ratio']:g}", "region B: q_inf close to 0 (its whole-length average "
+                              "without the two slices at the end caps)", 0.0, row["interior"], row["interior_u"], "",
+                              "reported", f"no verdict (the paper's q_inf is the whole length's): beside region_b.near_zero, "
+                              f"against {NEAR_ZERO:g}", "plateau mean of the mean q_excess over the slices between the two "
+                              "end slices; u as fig2's (block standard error, combined over replicas)",
+                              low_cap=row["low_cap"], high_cap=row["high_cap"], ratio=row["ratio"]))
 
     # The boundary between the regions.
     for n in ("q_excess_inf", "q_inf"):

@@ -188,6 +188,15 @@ def synthetic():
               "fig4.core_extends_10.3", "fig4.dissolves_where_it_was_10.3", "fig4.no_core_30.5"):
         check(items[i]["verdict"] == "agrees", f"{i}: agrees, as built")
     check(items["region_b.near_zero@0.25"]["verdict"] == "differs", "region_b.near_zero@0.25: differs (built with 0.05 left)")
+    # The end slices' split: 12 interior slices and the two at the caps make up q_excess_inf (the
+    # database's own plateau, db/analysis.cpp) to rounding: the same window, the same samples.
+    for row in doc["tables"]["end_slices"]:
+        whole = items[f"fig2.q_excess_inf@{row['ratio']:g}"]["value"]
+        parts = (12 * row["interior"] + row["low_cap"] + row["high_cap"]) / 14
+        check(near(parts, whole, 1e-12), f"ratio {row['ratio']:g}: interior and end slices make up q_excess_inf ({whole:.6f})")
+    check(sorted(r for r in (i.get("ratio") for i in items.values() if i["id"].startswith("region_b.interior@"))) ==
+          [0.25, 0.5, 0.75] and all(items[f"region_b.interior@{r:g}"]["verdict"] == "reported" for r in (0.25, 0.5, 0.75)),
+          "region_b.interior: reported at every ratio below 0.8")
 
     # Ratio 2: every slice's time to 90 % (and 50 %) of its plateau within one sample interval.
     rise = doc["tables"]["rise"]["q"]
