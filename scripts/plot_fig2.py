@@ -84,6 +84,8 @@ def main(argv=None):
         ok = [(x, f, e) for x, f, e in zip(ratio, floor, floor_err) if not math.isnan(f)]
         if ok:
             xs, fs, es = zip(*ok)
+            if len(xs) == 1:  # one ratio (a study under way): a short band, visible as a band
+                xs, fs, es = (xs[0] - 0.02, xs[0] + 0.02), fs * 2, es * 2
             ax.fill_between(xs, 0.0, [f + e for f, e in zip(fs, es)], color="0.85", lw=0,
                             label=r"noise floor $q_{floor,\infty}$ (shuffled species)")
             ax.plot(xs, fs, color="0.6", lw=0.8)
@@ -145,7 +147,7 @@ def main(argv=None):
     total = sum(r["runs"] for r in rows)
     bars = ("standard error" if which == "stderr" else
             "u = max(block standard error, replica spread)") + ("; open markers: replicas" if args.replicas else "")
-    ax.set_title(f"final amount of segregation ({total} runs)\nerror bars: {bars}", fontsize=8)
+    ax.set_title(f"final amount of segregation ({total} run{'' if total == 1 else 's'})\nerror bars: {bars}", fontsize=8)
     ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     fig.savefig(args.out)
