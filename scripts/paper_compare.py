@@ -341,6 +341,32 @@ def run_wave(study, key, interval):
     return out
 
 
+def plateau_drift(study, key, column):
+    """The change of a per-sample observable across its run's q_inf window: the least-squares
+    slope through the window's block means (the blocks of block_error: floor(sqrt(n)) of them,
+    the leftover dropped first, so that the samples' correlation in time stays inside a block)
+    times the window's length. (change, its standard error, blocks); NaN without a window."""
+    import numpy as np
+    t, cols = sample_arrays(study.db, key, (column,))
+    s = study.summary(key)
+    if len(t) == 0 or s.get("window_start") is None:
+        return nan, nan, 0
+    mask = window_mask(t, s["window_start"], s["window_end"] if s.get("window_end") is not None else math.inf)
+    tw, yw = t[mask], cols[column][mask]
+    ok = np.isfinite(yw)
+    tw, yw = tw[ok], yw[ok]
+    if len(tw) < 9:
+        return nan, nan, 0
+    blocks = int(math.floor(math.sqrt(len(tw))))
+    per = len(tw) // blocks
+    first = len(tw) - blocks * per
+    bt = [float(tw[first + b * per:first + (b + 1) * per].mean()) for b in range(blocks)]
+    by = [float(yw[first + b * per:first + (b + 1) * per].mean()) for b in range(blocks)]
+    slope, se, _ = line_fit(bt, by)
+    span = float(tw[-1] - tw[0])
+    return slope * span, se * span, blocks
+
+
 def end_slice_split(study, key):
     """q_excess's plateau mean of one run over the two end slices (at the caps) and over the slices
     between them: {"interior": (mean, block se), "low_cap": ..., "high_cap": ...}; None without a
@@ -711,6 +737,26 @@ def compare(study, study_bin, wave_ratio, rise_ratio, fig4_times=PAPER_TIMES, an
                               "q_excess_inf: the plateau q above the measured noise floor",
                               ratio=x["ratio"], q_inf=x["q_inf"]["value"], q_floor_inf=x["q_floor_inf"]["value"],
                               q_inf_minus_floor=x["q_inf"]["value"] - x["q_floor_inf"]["value"]))
+
+    # Is the window a plateau? The paper: q "usually shows a saturating behaviour in time to a
+    # value q_inf". The change of q_excess across the window, per ratio.
+    drifts = []
+    for x in fig2:
+        per = [(k, plateau_drift(study, k, "q_excess_mean")) for k in study.done_runs(x["ratio"])]
+        per = [(k, d) for k, d in per if finite(d[0])]
+        if not per:
+            continue
+        v, u = combine_estimates([d[0] for _, d in per], [d[1] for _, d in per])
+        drifts.append({"ratio": x["ratio"], "change": v, "u": u, "per_run": [d[0] for _, d in per]})
+        flat = abs(v) <= SIGNIFICANT * u if finite(u) else None
+        items.append(Item(f"plateau.drift@{x['ratio']:g}", "q(t) saturates in time to q_inf (the q_inf window is a plateau)",
+                          0.0, v, u, "", "no data" if flat is None else "agrees" if flat else "differs",
+                          f"the change within {SIGNIFICANT:g} u of zero (differs: q_excess still drifts; q_inf is then "
+                          "the window's mean, not a final value)",
+                          "least-squares slope of q_excess_mean through the window's block means times the window's "
+                          "length; mean over the replicas, u = max(combined fit se, replica spread / sqrt(n))",
+                          q_excess_inf=x["q_excess_inf"]["value"], blocks=per[0][1][2], ratio=x["ratio"]))
+    tables["plateau_drift"] = drifts
 
     # The end slices: what the caps add to region B's plateau (no verdict; the paper's q_inf is the
     # whole length's).

@@ -188,6 +188,18 @@ def synthetic():
               "fig4.core_extends_10.3", "fig4.dissolves_where_it_was_10.3", "fig4.no_core_30.5"):
         check(items[i]["verdict"] == "agrees", f"{i}: agrees, as built")
     check(items["region_b.near_zero@0.25"]["verdict"] == "differs", "region_b.near_zero@0.25: differs (built with 0.05 left)")
+    # The plateau's drift. Region A: the slowest slice (|z| = 32.5 mm, reached at 16.25 s) is within
+    # P exp(-(40 - 16.25) / 4) = 0.0026 P of its plateau at 40 s: any change across the window
+    # below 0.002 in q_excess, which the noise (+-0.005 per sample) cannot tell from zero. Region B
+    # at 0.5 and 0.75: the wave fades inside the window by design (from 40.0 s and 35.0 s with
+    # 2.9 s): a fall beyond 2 u.
+    for r in (1.0, 1.5, 2.0, 2.5, 3.0):
+        d = items[f"plateau.drift@{r:g}"]
+        check(abs(d["value"]) < 0.002 and d["verdict"] == "agrees", f"ratio {r:g}: a plateau ({d['value']:+.5f} +- {d['uncertainty']:.5f})")
+    for r in (0.5, 0.75):
+        d = items[f"plateau.drift@{r:g}"]
+        check(d["value"] < 0 and d["verdict"] == "differs", f"ratio {r:g}: the fading wave drifts ({d['value']:+.4f} +- {d['uncertainty']:.4f})")
+
     # The end slices' split: 12 interior slices and the two at the caps make up q_excess_inf (the
     # database's own plateau, db/analysis.cpp) to rounding: the same window, the same samples.
     for row in doc["tables"]["end_slices"]:
