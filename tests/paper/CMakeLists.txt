@@ -11,3 +11,9 @@ add_test(NAME paper.PipelineRunsOnATinyRealStudyGivenByItsSweepFile
 set_tests_properties(paper.PipelineReproducesWhatTheSyntheticStudyWasBuiltToContain
                      paper.PipelineRunsOnATinyRealStudyGivenByItsSweepFile
                      PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 ENVIRONMENT "MPLBACKEND=Agg")
+# scripts/ring_profile.py (the direction of a radial segregation, docs/results.md): spheres placed
+# by hand, their rings' counts and shares known exactly; the slab limits; the refusals.
+add_test(NAME paper.RingProfileCountsEachRingsSpheresByTheirCentres
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_ring_profile.py ${PROJECT_SOURCE_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR}/ring-profile)
+set_tests_properties(paper.RingProfileCountsEachRingsSpheresByTheirCentres PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
