@@ -144,16 +144,30 @@ def window_mask(t, start, end):
     return (t >= start - tol) & (t <= hi + tol)
 
 
+def blocks_of(n):
+    """The blocks of db/analysis.cpp's block average over n samples: B = floor(sqrt(n)) of them,
+    equally long, the leftover dropped first; [(start, end)] index ranges."""
+    blocks = int(math.floor(math.sqrt(n)))
+    per = n // blocks
+    first = n - blocks * per
+    return [(first + b * per, first + (b + 1) * per) for b in range(blocks)]
+
+
 def block_error(values):
-    """The block-averaged standard error of db/analysis.cpp (B = floor(sqrt(n)) blocks, leftover dropped first)."""
+    """The block-averaged standard error of db/analysis.cpp (blocks_of)."""
     v = [x for x in values if finite(x)]
     if len(v) < 4:
         return nan
-    blocks = int(math.floor(math.sqrt(len(v))))
-    per = len(v) // blocks
-    first = len(v) - blocks * per
-    means = [sum(v[first + b * per:first + (b + 1) * per]) / per for b in range(blocks)]
-    return sd(means) / math.sqrt(blocks)
+    means = [sum(v[a:b]) / (b - a) for a, b in blocks_of(len(v))]
+    return sd(means) / math.sqrt(len(means))
+
+
+def run_window(study, key, t):
+    """The samples of a run's q_inf window (its summary's), or None without one."""
+    s = study.summary(key)
+    if len(t) == 0 or s.get("window_start") is None:
+        return None
+    return window_mask(t, s["window_start"], s["window_end"] if s.get("window_end") is not None else math.inf)
 
 
 class Item:
@@ -348,23 +362,18 @@ def plateau_drift(study, key, column):
     times the window's length. (change, its standard error, blocks); NaN without a window."""
     import numpy as np
     t, cols = sample_arrays(study.db, key, (column,))
-    s = study.summary(key)
-    if len(t) == 0 or s.get("window_start") is None:
+    mask = run_window(study, key, t)
+    if mask is None:
         return nan, nan, 0
-    mask = window_mask(t, s["window_start"], s["window_end"] if s.get("window_end") is not None else math.inf)
     tw, yw = t[mask], cols[column][mask]
     ok = np.isfinite(yw)
     tw, yw = tw[ok], yw[ok]
     if len(tw) < 9:
         return nan, nan, 0
-    blocks = int(math.floor(math.sqrt(len(tw))))
-    per = len(tw) // blocks
-    first = len(tw) - blocks * per
-    bt = [float(tw[first + b * per:first + (b + 1) * per].mean()) for b in range(blocks)]
-    by = [float(yw[first + b * per:first + (b + 1) * per].mean()) for b in range(blocks)]
-    slope, se, _ = line_fit(bt, by)
+    blocks = blocks_of(len(tw))
+    slope, se, _ = line_fit([float(tw[a:b].mean()) for a, b in blocks], [float(yw[a:b].mean()) for a, b in blocks])
     span = float(tw[-1] - tw[0])
-    return slope * span, se * span, blocks
+    return slope * span, se * span, len(blocks)
 
 
 def end_slice_split(study, key):
@@ -373,12 +382,9 @@ def end_slice_split(study, key):
     window. The same window and block error as q_excess_inf (db/analysis.cpp)."""
     import numpy as np
     t, z, p = profile_arrays(study.db, key, ("q_excess",))
-    if len(t) == 0 or len(z) < 3:
+    mask = run_window(study, key, t)
+    if mask is None or len(z) < 3:
         return None
-    s = study.summary(key)
-    if s.get("window_start") is None:
-        return None
-    mask = window_mask(t, s["window_start"], s["window_end"] if s.get("window_end") is not None else math.inf)
     qe = p["q_excess"][mask]
     out = {}
     for name, series in (("interior", np.nanmean(qe[:, 1:-1], axis=1)), ("low_cap", qe[:, 0]), ("high_cap", qe[:, -1])):
