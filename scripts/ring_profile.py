@@ -22,19 +22,12 @@ import math
 import pathlib
 import sys
 
+from segwave_results import parse_params
+
 
 def fail(message):
     print(f"ring_profile: error: {message}", file=sys.stderr)
     sys.exit(2)
-
-
-def params_of(text):
-    out = {}
-    for line in text.splitlines():
-        if "=" in line:
-            k, v = line.split("=", 1)
-            out[k.strip()] = v.strip()
-    return out
 
 
 def drum_params(f, args):
@@ -42,10 +35,10 @@ def drum_params(f, args):
     p = {}
     if "segwave/params" in f:
         raw = f["segwave/params"][()]
-        p = params_of(raw.decode() if isinstance(raw, bytes) else str(raw))
+        p = parse_params(raw.decode() if isinstance(raw, bytes) else str(raw))
     elif args.params:
         try:
-            p = params_of(pathlib.Path(args.params).read_text())
+            p = parse_params(pathlib.Path(args.params).read_text())
         except OSError as e:
             fail(f"--params {args.params}: {e.strerror}")
     try:

@@ -48,15 +48,21 @@ def ratios_with_samples(db):
                                      "s.run_key = r.key ORDER BY r.density_ratio")]
 
 
-def run_params(db, key):
-    """The run's canonical parameters (engine/params.cpp) as {key: text}; {} when not recorded."""
-    row = db.execute("SELECT params_text FROM runs WHERE key = ?", (key,)).fetchone()
+def parse_params(text):
+    """Canonical parameter text (engine/params.cpp: `key = value` lines; a run's params.txt, a
+    checkpoint's segwave/params) as {key: text}."""
     out = {}
-    for line in (row[0] if row and row[0] else "").splitlines():
+    for line in text.splitlines():
         name, sep, value = line.partition(" = ")
         if sep:
             out[name.strip()] = value.strip()
     return out
+
+
+def run_params(db, key):
+    """The run's canonical parameters (engine/params.cpp) as {key: text}; {} when not recorded."""
+    row = db.execute("SELECT params_text FROM runs WHERE key = ?", (key,)).fetchone()
+    return parse_params(row[0] if row and row[0] else "")
 
 
 def sample_arrays(db, key, columns):

@@ -56,7 +56,7 @@ import math
 import sys
 from statistics import NormalDist
 
-from segwave_results import fail, open_results
+from segwave_results import fail, open_results, parse_params
 
 DIAGNOSTICS = {"max_overlap", "contacts_per_particle", "wall_contacts_per_particle"}
 NOT_METRICS = {"run_key", "idx", "step", "time", "sample_idx", "slice_idx", "z"}
@@ -81,15 +81,6 @@ def real_columns(db, table):
 
 def has_table(db, table):
     return db.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?", (table,)).fetchone() is not None
-
-
-def parse_params(text):
-    out = {}
-    for line in text.splitlines():
-        if " = " in line:
-            k, v = line.split(" = ", 1)
-            out[k] = v
-    return out
 
 
 def mean(xs):
