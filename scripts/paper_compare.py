@@ -1106,7 +1106,7 @@ def write_outputs(out_dir, study, items, tables, interval, wave_ratio, rise_rati
     out_dir.mkdir(parents=True, exist_ok=True)
     doc = {"what": "segwave against Dury & Ristow (1999), point by point; definitions in docs/results-method.md",
            "database": study.file.name, "sample_interval": interval, "wave_ratio": wave_ratio, "rise_ratio": rise_ratio,
-           "criteria": {"near_zero": NEAR_ZERO, "about": ABOUT, "significant": SIGNIFICANT, "pronounced": PRONOUNCED,
+           "criteria": {"near_zero": NEAR_ZERO, "about": ABOUT, "significant": SIGNIFICANT, "pronounced": PRONOUNCED, "wave_gap": WAVE_GAP,
                         "surface_share": SURFACE_SHARE, "core_margin": CORE_MARGIN, "core_min_share": CORE_MIN_SHARE,
                         "core_shuffles": CORE_SHUFFLES, "angle_reference_without_side_by_side": LAMMPS_ANGLE,
                         "angle_tolerance": ANGLE_TOLERANCE},
